@@ -59,7 +59,13 @@ const HEADER: &str = "\
 # across scenario seeds (standard deviation of the collision rate over 6 scenario seeds with the
 # same models: 2.1 pp for (a), 0.9 pp for (b), 1.3 pp for (c); measured with
 # `microassist bench --scenario <ci-regression with seed 101..106> --models M`), so a float-level
-# change (another CPU, a kernel rewrite) passes and a real regression does not.
+# change in the controllers or the world (another CPU, a kernel rewrite) passes and a real
+# regression does not. A change to training's numerics is another matter: the gate trains its
+# models, and other training arithmetic trains other models, whose rates move by about the spread
+# across training runs (standard deviation 2.2 pp for (a), 1.8 pp for (b), 2.9 pp for (c) over
+# scenario seeds 101..106, models trained per seed: `microassist bench --scenario <ci-regression
+# with seed 101..106>`), which can exceed the margin. Then re-record the baseline and say so (the
+# fused LSTM op moved (b) from 13.1 % to 16.7 % and (c) from 16.5 % to 12.6 %).
 #
 # Update deliberately: UPDATE_CI_BASELINE=1 cargo test --release --test ci_regression
 # rewrites the rates below (the margin is kept); commit with the reason in the message.

@@ -31,9 +31,11 @@
 
 use crate::LstmModel;
 
-/// The builds of the layer step. Each has its own gate-block width (see the module docs).
+/// The vector builds of the kernels: the layer step here (each with its own gate-block width, see
+/// the module docs) and training's fused LSTM op. Every build does the same IEEE operations in the
+/// same order (no fused multiply-add), so all give the same bits.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum Isa {
+pub enum Isa {
     /// Whatever the target guarantees (SSE2 on x86-64, 4 lanes): 32 gates per block.
     Baseline,
     /// AVX2 (8 lanes): 64 gates per block.
@@ -46,7 +48,7 @@ enum Isa {
 
 impl Isa {
     /// The widest build this CPU runs.
-    fn detect() -> Self {
+    pub fn detect() -> Self {
         #[cfg(target_arch = "x86_64")]
         {
             if std::arch::is_x86_feature_detected!("avx512f") {
@@ -59,9 +61,8 @@ impl Isa {
         Self::Baseline
     }
 
-    /// Every build this CPU runs (for tests).
-    #[cfg(test)]
-    fn available() -> Vec<Self> {
+    /// Every build this CPU runs (for tests that compare them).
+    pub fn available() -> Vec<Self> {
         let mut v = vec![Self::Baseline];
         #[cfg(target_arch = "x86_64")]
         {

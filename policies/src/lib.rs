@@ -72,7 +72,9 @@ pub use controller::{
     GmmOnly, LstmAbsolute, NoAssist,
 };
 pub use error::PolicyError;
-pub use kernel::LstmKernel;
+/// The kernel's activation functions (a rational tanh, sigmoid through it), public so that training
+/// computes its forward pass with the very same approximations as deployment.
+pub use kernel::{Isa, LstmKernel, sigmoid, tanh};
 pub use model::{
     Dense, GMM_FILE, GmmModel, LSTM_ABSOLUTE_FILE, LSTM_FILE, LSTM_INPUT_SIZE, LSTM_OUTPUT_SIZE,
     LstmKind, LstmLayer, LstmModel, MODEL_FILE_VERSION, ModelSet, Norm, Standardisation,

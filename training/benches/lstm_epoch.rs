@@ -1,6 +1,8 @@
 //! The reference LSTM epoch (issue #5): 1470 steps, windows of 50 with stride 1 (1421 windows),
-//! batch 64, Adam, L1, 2 × 32 fused-gate LSTM on burn flex + autodiff. Prints ms per epoch;
-//! compare with PyTorch 2.15 on one thread (~190 ms here) and stock burn `Lstm` (~1.0 s).
+//! batch 64, Adam, L1, the 2 × 32 net through the fused LSTM op (one autodiff node per window,
+//! own BPTT) on burn flex + autodiff. Prints ms per epoch; compare with PyTorch 2.15 on one thread
+//! (~190 ms here), stock burn `Lstm` (~1.0 s) and the same net composed of burn's tensor ops
+//! (also ~1.0 s, before the op).
 #![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
 use criterion::{Criterion, criterion_group, criterion_main};
 use microassist_training::features::Sequence;

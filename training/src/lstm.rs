@@ -4,10 +4,14 @@
 //! [`LstmNet`] is a fused-gate LSTM stack with a linear head. Its parameters are stored exactly
 //! in the deploy layout of [`microassist_policies::LstmLayer`] (PyTorch's: `w_ih [4H × in]`,
 //! `w_hh [4H × H]` row-major, gate order i, f, g, o, one bias = `b_ih + b_hh`; head `[out × H]`),
-//! so export is a copy. A forward pass over a window of T steps does the input projection of all
-//! T steps as one matmul `[T·B × in] · [in × 4H]`, then per step one recurrent matmul
-//! `[B × H] · [H × 4H]`, one sigmoid over all four gate blocks (the g block's is unused), one tanh
-//! on the g block and the cell update `c' = f⊙c + i⊙g, h' = o⊙tanh(c')`.
+//! so export is a copy. Training and validation run it through the fused op
+//! ([`LstmNet::forward_window`], module `fused`): the whole net over a window as one node of
+//! burn's autodiff graph, with its own backward pass (BPTT), because the same net composed of
+//! burn's tensor ops costs ~1 500 graph nodes per window and ran the reference epoch in ~1 s
+//! against PyTorch's 190 ms (`cargo bench -p microassist-training --bench lstm_epoch`: 130–150 ms
+//! with the op). [`LstmNet::forward`] and [`LstmNet::forward_fed`] are the same net composed of
+//! burn's ops; a test checks the op's outputs and every parameter gradient against burn's
+//! autodiff through them.
 //!
 //! ## Training procedure: stateful truncated BPTT
 //! At deployment the state starts at zero at the start of assistance and runs, one 40 ms step at
@@ -32,19 +36,19 @@
 //! pipette step happened), so the parity test holds either way. The pipeline applies it to the
 //! (c) net only: (b)'s input at deployment is always the measured position.
 //!
-//! Measured on the default set (`microassist demo --seed 1`, 2 × 32, train seed 1, Fig. 8 seeds
-//! 77–81, ≥ 20° of roll in 10 s without a tip contact): with the 400-epoch budget, teacher forcing
-//! passes on 1 of 5 seeds (4–11° on the others: after the handover it lifts and lowers instead of
-//! stroking), p = 0.5 on 5 of 5 (34–39°), at the price of a larger z validation MAE (0.18 against
-//! 0.08 µm/step; both far below the naive baselines) and 40–55 % more time per epoch. p = 1 (free
-//! running only) collapses to ΔP ≈ 0. Neither setting yet reproduces the expert's whole cycle
-//! after the first stroke (lift, return, stroke again): with p = 0.5, on 4 of 5 seeds the tip
-//! then wanders more than 100 µm from every demonstrated position.
+//! Measured on the default set (`microassist demo --seed 1`, 2 × 32, the 400-epoch budget, Fig. 8
+//! seeds 77–81, ≥ 20° of roll in 10 s without a tip contact; scratch sweep over train seeds 1–5):
+//! teacher forcing passes 5 of 25 rollouts (train seed 1 only, 70–126°; 2–11° on the others:
+//! after the handover it lifts and lowers instead of stroking), p = 0.5 passes 23 of 25 (35–57°;
+//! train seed 4 fails two with 6° and 8°), at the price of a larger z validation MAE (0.16–0.22
+//! against 0.07–0.09 µm/step; both far below the naive baselines). p = 1 (free running only)
+//! collapses to ΔP ≈ 0. Neither setting yet reproduces the expert's whole cycle after the first
+//! stroke (lift, return, stroke again).
 //!
 //! ## Determinism
 //! Weights are drawn from a seeded `ChaCha8Rng` (PyTorch's `U(−1/√H, 1/√H)`), the lane order is
-//! fixed, and flex runs these small matmuls single-threaded: the same seed gives bit-identical
-//! weights on the same build.
+//! fixed, and the fused op runs single-threaded in a fixed order (its vector builds give the same
+//! bits; a test checks it): the same seed gives bit-identical weights on the same build.
 
 use std::time::Instant;
 
@@ -59,6 +63,9 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{Result, TrainingError};
 use crate::features::{Sequence, norm_of};
+
+mod fused;
+pub use fused::{Carry, Dims, FeedMap};
 
 /// Input features (contract: 6).
 pub const INPUT: usize = 6;
@@ -252,6 +259,70 @@ impl LstmNet {
     }
 }
 
+impl LstmNet {
+    /// Every parameter as one flat tensor, in the fused op's order (per layer `w_ih`, `w_hh`,
+    /// `bias`, then the head's `w`, `b`); `cat` routes its gradient back to each parameter.
+    pub fn flat_params(&self) -> Tensor<1> {
+        let flat = |t: Tensor<2>| t.flatten::<1>(0, 1);
+        let mut parts = Vec::with_capacity(3 * self.layers.len() + 2);
+        for l in &self.layers {
+            parts.push(flat(l.w_ih.val()));
+            parts.push(flat(l.w_hh.val()));
+            parts.push(l.bias.val());
+        }
+        parts.push(flat(self.head_w.val()));
+        parts.push(self.head_b.val());
+        Tensor::cat(parts, 0)
+    }
+
+    /// The shape of the net over a window of `steps` × `lanes`.
+    pub fn dims(&self, steps: usize, lanes: usize) -> Dims {
+        Dims {
+            layers: self.layers.len(),
+            hidden: self.hidden(),
+            steps,
+            lanes,
+        }
+    }
+
+    /// The training and validation forward pass: the fused op ([`fused`]) over one window `x`
+    /// (`[steps, lanes, 6]`, normalised, time-major) from `carry`, which it advances. `own`
+    /// (`[steps, lanes]` or empty) marks the steps fed back as in [`Self::forward_fed`]. Returns
+    /// the normalised outputs `[steps, lanes, 3]`; the same values as [`Self::forward_fed`] (up to
+    /// the order of sums and the activations' approximation), with the gradient computed by the
+    /// op's own backward pass.
+    pub fn forward_window(
+        &self,
+        x: &[f32],
+        (steps, lanes): (usize, usize),
+        own: &[f32],
+        feed: FeedMap,
+        carry: &mut Carry,
+    ) -> Result<Tensor<3>> {
+        fused::forward_window(
+            self.flat_params(),
+            self.dims(steps, lanes),
+            x,
+            own,
+            feed,
+            carry,
+        )
+    }
+}
+
+impl FeedMap {
+    /// The map for the given norms (input features 3..6 ↔ outputs 0..3): de-normalise with the
+    /// output norm, normalise with the input norm.
+    pub fn new(input_norm: &Norm, output_norm: &Norm) -> Self {
+        Self {
+            scale: std::array::from_fn(|j| output_norm.std[j] / input_norm.std[3 + j]),
+            offset: std::array::from_fn(|j| {
+                (output_norm.mean[j] - input_norm.mean[3 + j]) / input_norm.std[3 + j]
+            }),
+        }
+    }
+}
+
 /// How the previous output (normalised) maps onto the pipette half of the next input
 /// (normalised): `x[3 + j] = y[j] · scale[j] + offset[j]`, i.e. de-normalise with the output norm,
 /// normalise with the input norm.
@@ -266,15 +337,10 @@ pub struct Feedback {
 impl Feedback {
     /// The map for the given norms (input features 3..6 ↔ outputs 0..3).
     pub fn new(input_norm: &Norm, output_norm: &Norm, device: &Device) -> Self {
-        let scale: Vec<f32> = (0..OUTPUT)
-            .map(|j| output_norm.std[j] / input_norm.std[3 + j])
-            .collect();
-        let offset: Vec<f32> = (0..OUTPUT)
-            .map(|j| (output_norm.mean[j] - input_norm.mean[3 + j]) / input_norm.std[3 + j])
-            .collect();
+        let map = FeedMap::new(input_norm, output_norm);
         Self {
-            scale: Tensor::from_data(TensorData::new(scale, [1, OUTPUT]), device),
-            offset: Tensor::from_data(TensorData::new(offset, [1, OUTPUT]), device),
+            scale: Tensor::from_data(TensorData::new(map.scale.to_vec(), [1, OUTPUT]), device),
+            offset: Tensor::from_data(TensorData::new(map.offset.to_vec(), [1, OUTPUT]), device),
         }
     }
 }
@@ -456,6 +522,23 @@ impl Lanes {
             .sum()
     }
 
+    /// The inputs of steps `[t0, t0 + len)`, `[len, lanes, 6]`.
+    pub fn x(&self, t0: usize, len: usize) -> &[f32] {
+        let b = self.lanes;
+        &self.x[t0 * b * INPUT..(t0 + len) * b * INPUT]
+    }
+
+    /// Targets and mask of steps `[t0, t0 + len)` as tensors `(y, mask)`, `[len, lanes, 3]`.
+    pub fn targets(&self, t0: usize, len: usize, device: &Device) -> (Tensor<3>, Tensor<3>) {
+        let b = self.lanes;
+        let ys = &self.y[t0 * b * OUTPUT..(t0 + len) * b * OUTPUT];
+        let ms = &self.mask[t0 * b * OUTPUT..(t0 + len) * b * OUTPUT];
+        (
+            Tensor::from_data(TensorData::new(ys.to_vec(), [len, b, OUTPUT]), device),
+            Tensor::from_data(TensorData::new(ms.to_vec(), [len, b, OUTPUT]), device),
+        )
+    }
+
     /// Steps `[t0, t0 + len)` as tensors `(x, y, mask)`.
     pub fn window(
         &self,
@@ -518,12 +601,10 @@ pub fn train_lstm(
     let input_norm = norm_of(train.iter().flat_map(|s| s.x.iter().copied()));
     let output_norm = norm_of(train.iter().flat_map(|s| s.y.iter().copied()));
     let device = Device::flex().autodiff();
-    let inner = device.clone().inner();
     let train_refs: Vec<&Sequence> = train.iter().collect();
     let val_refs: Vec<&Sequence> = val.iter().collect();
     let train_lanes = Lanes::new(&train_refs, &input_norm, &output_norm);
     let val_lanes = Lanes::new(&val_refs, &input_norm, &output_norm);
-    let (vx, _, _) = val_lanes.window(0, val_lanes.steps, &inner);
 
     let mut net = LstmNet::new(config.layers, config.hidden, seed, &device);
     let mut optim = AdamConfig::new().init();
@@ -531,44 +612,37 @@ pub fn train_lstm(
     let mut curve = Vec::new();
     let mut epoch_time = 0.0;
     let mut epochs = 0;
-    let feedback = Feedback::new(&input_norm, &output_norm, &device);
+    let feed = FeedMap::new(&input_norm, &output_norm);
     let mut own_rng = ChaCha8Rng::seed_from_u64(seed ^ FEEDBACK_SALT);
     let mut own = Vec::new();
+    let lanes = train_lanes.lanes;
     for epoch in 1..=config.max_epochs {
         let start = Instant::now();
-        let mut state = net.zero_state(train_lanes.lanes, &device);
-        let mut prev: Tensor<2> = Tensor::zeros([train_lanes.lanes, OUTPUT], &device);
+        let mut carry = Carry::zero(config.layers, lanes, config.hidden);
         let mut t0 = 0;
         while t0 < train_lanes.steps {
             let len = config.window.min(train_lanes.steps - t0);
-            let (x, y, m) = train_lanes.window(t0, len, &device);
+            let (y, m) = train_lanes.targets(t0, len, &device);
             let count = train_lanes.mask_count(t0, len).max(1.0);
-            let (pred, next) = if config.feedback > 0.0 {
+            own.clear();
+            if config.feedback > 0.0 {
                 // which steps see their own previous output (never step 0: ΔP(−1) = 0 there)
-                own.clear();
-                own.extend((0..len * train_lanes.lanes).map(|k| {
+                own.extend((0..len * lanes).map(|k| {
                     let own_step = own_rng.random_bool(config.feedback);
-                    f32::from(u8::from(own_step && t0 + k / train_lanes.lanes > 0))
+                    f32::from(u8::from(own_step && t0 + k / lanes > 0))
                 }));
-                let (pred, next, last) = net.forward_fed(x, &own, &feedback, state, prev);
-                prev = last.detach();
-                (pred, next)
-            } else {
-                net.forward(x, state)
-            };
+            }
+            let pred =
+                net.forward_window(train_lanes.x(t0, len), (len, lanes), &own, feed, &mut carry)?;
             let loss = ((pred - y).abs() * m).sum().div_scalar(count);
             let grads = GradientsParams::from_grads(loss.backward(), &net);
             net = optim.step(config.learning_rate, net, grads);
-            state = next
-                .into_iter()
-                .map(|(h, c)| (h.detach(), c.detach()))
-                .collect();
             t0 += len;
         }
         epoch_time += start.elapsed().as_secs_f64();
         epochs = epoch;
         let valid = net.valid();
-        let mae = rollout_mae(&valid, vx.clone(), &val_lanes, val, &output_norm)?;
+        let mae = rollout_mae(&valid, &val_lanes, val, &output_norm)?;
         let mean = (mae[0] + mae[1] + mae[2]) / 3.0;
         curve.push(mean);
         progress(epoch, config.max_epochs, mean);
@@ -603,14 +677,11 @@ pub fn train_lstm(
 /// MAE per axis (µm) of the whole-sequence rollout from zero state.
 fn rollout_mae(
     net: &LstmNet,
-    x: Tensor<3>,
     lanes: &Lanes,
     seqs: &[Sequence],
     output_norm: &Norm,
 ) -> Result<[f64; 3]> {
-    let device = x.device();
-    let (pred, _) = net.forward(x, net.zero_state(lanes.lanes, &device));
-    let p = to_vec(pred)?;
+    let p = to_vec(whole_rollout(net, lanes)?)?;
     let mut sum = [0.0f64; 3];
     let mut n = 0usize;
     for (b, s) in seqs.iter().enumerate() {
@@ -627,14 +698,28 @@ fn rollout_mae(
     Ok([sum[0] / n, sum[1] / n, sum[2] / n])
 }
 
+/// Every lane of `lanes` whole, from zero state, no step fed back (the deploy rollout).
+fn whole_rollout(net: &LstmNet, lanes: &Lanes) -> Result<Tensor<3>> {
+    let mut carry = Carry::zero(net.layers.len(), lanes.lanes, net.hidden());
+    let feed = FeedMap {
+        scale: [0.0; OUTPUT],
+        offset: [0.0; OUTPUT],
+    };
+    net.forward_window(
+        lanes.x(0, lanes.steps),
+        (lanes.steps, lanes.lanes),
+        &[],
+        feed,
+        &mut carry,
+    )
+}
+
 /// burn's forward of `net` over one sequence (physical units in and out), for parity checks.
 pub fn burn_rollout(model: &LstmModel, seq: &Sequence) -> Result<Vec<[f32; 3]>> {
     let device = Device::flex();
     let net = import(model, &device)?;
     let lanes = Lanes::new(&[seq], &model.input_norm, &model.output_norm);
-    let (x, _, _) = lanes.window(0, lanes.steps, &device);
-    let (pred, _) = net.forward(x, net.zero_state(1, &device));
-    let p = to_vec(pred)?;
+    let p = to_vec(whole_rollout(&net, &lanes)?)?;
     Ok(p.chunks_exact(OUTPUT)
         .map(|c| {
             std::array::from_fn(|j| c[j] * model.output_norm.std[j] + model.output_norm.mean[j])
@@ -708,11 +793,19 @@ pub fn reference_epoch(
     let mut net = LstmNet::new(layers, hidden, seed, &device);
     let mut optim = AdamConfig::new().init();
     let mut ms = 0.0;
+    let feed = FeedMap::new(&input_norm, &output_norm);
     for pass in 0..2 {
         let start = Instant::now();
         for lanes in &batches {
-            let (x, y, _) = lanes.window(0, window, &device);
-            let (pred, _) = net.forward(x, net.zero_state(lanes.lanes, &device));
+            let (y, _) = lanes.targets(0, window, &device);
+            let mut carry = Carry::zero(layers, lanes.lanes, hidden);
+            let pred = net.forward_window(
+                lanes.x(0, window),
+                (window, lanes.lanes),
+                &[],
+                feed,
+                &mut carry,
+            )?;
             let loss = (pred - y).abs().mean();
             let grads = GradientsParams::from_grads(loss.backward(), &net);
             net = optim.step(1e-3, net, grads);

@@ -43,10 +43,14 @@ fn config(seed: u64, epochs: usize) -> TrainConfig {
     }
 }
 
-/// Trained with a cut epoch budget (100 instead of 400) to keep the suite short.
+/// Trained exactly as `microassist train --seed 1` trains (the default 400-epoch budget; ~10 s
+/// since the fused LSTM op).
 fn trained() -> &'static (ModelSet, TrainingReport) {
     static T: OnceLock<(ModelSet, TrainingReport)> = OnceLock::new();
-    T.get_or_init(|| train_models(demos(), &config(1, 100), &mut |_| {}).unwrap())
+    T.get_or_init(|| {
+        let cfg = config(1, LstmConfig::default().max_epochs);
+        train_models(demos(), &cfg, &mut |_| {}).unwrap()
+    })
 }
 
 #[test]

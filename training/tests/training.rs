@@ -217,6 +217,160 @@ fn forward_fed_matches_forward_without_feedback_and_feeds_outputs_back() {
     assert_ne!(y, fed, "feeding back changed nothing");
 }
 
+/// The fused op (training's forward pass, with its hand-written BPTT) against burn's autodiff
+/// through the composed ops: the same outputs, the same final state and the same gradient of every
+/// parameter, with a carried-in state, a carried-in previous output and a mix of fed-back steps
+/// (including the window's first step, fed from the carried output).
+#[test]
+fn fused_op_matches_burn_autodiff_through_the_composed_ops() {
+    use burn::tensor::{Device, Tensor, TensorData};
+    use microassist_training::lstm::{Carry, FeedMap, Feedback, LstmNet};
+    let device = Device::flex().autodiff();
+    let (layers, hidden, t, b) = (2, 8, 7, 3);
+    let net = LstmNet::new(layers, hidden, 11, &device);
+    let wave = |n: usize, a: usize, m: usize| -> Vec<f32> {
+        (0..n)
+            .map(|k| ((k * a % m) as f32 - m as f32 / 2.0) / m as f32)
+            .collect()
+    };
+    let xs = wave(t * b * 6, 37, 13);
+    let norm = |m: f32, s: f32| microassist_policies::Norm {
+        mean: vec![m; 6],
+        std: vec![s; 6],
+    };
+    let (inorm, onorm) = (norm(0.5, 2.0), norm(-0.25, 4.0));
+    let mut own = vec![0.0f32; t * b];
+    for (k, o) in own.iter_mut().enumerate() {
+        *o = f32::from(u8::from(k % 3 != 1));
+    }
+    let carry0 = Carry {
+        h: wave(layers * b * hidden, 7, 5),
+        c: wave(layers * b * hidden, 11, 9),
+        prev: wave(b * 3, 5, 7),
+    };
+    let weights = wave(t * b * 3, 29, 17);
+    let w = || Tensor::<3>::from_data(TensorData::new(weights.clone(), [t, b, 3]), &device);
+
+    // fused
+    let mut carry = carry0.clone();
+    let fused = net
+        .forward_window(&xs, (t, b), &own, FeedMap::new(&inorm, &onorm), &mut carry)
+        .unwrap();
+    let fused_y = fused
+        .clone()
+        .into_data()
+        .as_slice::<f32>()
+        .unwrap()
+        .to_vec();
+    let g_fused = (fused * w()).sum().backward();
+
+    // composed
+    let st = |v: &[f32], l: usize| {
+        Tensor::<2>::from_data(
+            TensorData::new(
+                v[l * b * hidden..(l + 1) * b * hidden].to_vec(),
+                [b, hidden],
+            ),
+            &device,
+        )
+    };
+    let state = (0..layers)
+        .map(|l| (st(&carry0.h, l), st(&carry0.c, l)))
+        .collect();
+    let prev = Tensor::<2>::from_data(TensorData::new(carry0.prev.clone(), [b, 3]), &device);
+    let x = Tensor::<3>::from_data(TensorData::new(xs.clone(), [t, b, 6]), &device);
+    let fb = Feedback::new(&inorm, &onorm, &device);
+    let (composed, end, last) = net.forward_fed(x, &own, &fb, state, prev);
+    let composed_y = composed
+        .clone()
+        .into_data()
+        .as_slice::<f32>()
+        .unwrap()
+        .to_vec();
+    let g_composed = (composed * w()).sum().backward();
+
+    let close = |a: &[f32], c: &[f32], tol: f32, what: &str| {
+        assert_eq!(a.len(), c.len(), "{what}");
+        let scale = c.iter().fold(0.0f32, |m, v| m.max(v.abs())).max(1e-3);
+        for (k, (x, y)) in a.iter().zip(c).enumerate() {
+            assert!(
+                (x - y).abs() <= tol * scale,
+                "{what}[{k}]: fused {x} vs composed {y}"
+            );
+        }
+    };
+    close(&fused_y, &composed_y, 1e-5, "outputs");
+    let flat = |t: Tensor<2>| t.into_data().as_slice::<f32>().unwrap().to_vec();
+    for (l, (h, c)) in end.into_iter().enumerate() {
+        close(
+            &carry.h[l * b * hidden..(l + 1) * b * hidden],
+            &flat(h),
+            1e-5,
+            "final h",
+        );
+        close(
+            &carry.c[l * b * hidden..(l + 1) * b * hidden],
+            &flat(c),
+            1e-5,
+            "final c",
+        );
+    }
+    close(&carry.prev, &flat(last), 1e-5, "last output");
+    let grad = |g: &burn::tensor::Gradients, p: Tensor<2>| flat(p.grad(g).unwrap());
+    let grad1 = |g: &burn::tensor::Gradients, p: Tensor<1>| {
+        p.grad(g)
+            .unwrap()
+            .into_data()
+            .as_slice::<f32>()
+            .unwrap()
+            .to_vec()
+    };
+    for (l, layer) in net.layers.iter().enumerate() {
+        for (name, p) in [("w_ih", &layer.w_ih), ("w_hh", &layer.w_hh)] {
+            let what = format!("layer {l} d{name}");
+            close(
+                &grad(&g_fused, p.val()),
+                &grad(&g_composed, p.val()),
+                1e-4,
+                &what,
+            );
+        }
+        let what = format!("layer {l} dbias");
+        close(
+            &grad1(&g_fused, layer.bias.val()),
+            &grad1(&g_composed, layer.bias.val()),
+            1e-4,
+            &what,
+        );
+    }
+    close(
+        &grad(&g_fused, net.head_w.val()),
+        &grad(&g_composed, net.head_w.val()),
+        1e-4,
+        "dhead_w",
+    );
+    close(
+        &grad1(&g_fused, net.head_b.val()),
+        &grad1(&g_composed, net.head_b.val()),
+        1e-4,
+        "dhead_b",
+    );
+    // the fed-back path carries gradient: without it the first layer's gradient differs
+    let mut carry = carry0.clone();
+    let plain = net
+        .forward_window(&xs, (t, b), &[], FeedMap::new(&inorm, &onorm), &mut carry)
+        .unwrap();
+    let g_plain = (plain * w()).sum().backward();
+    let (a, c) = (
+        grad(&g_plain, net.layers[0].w_ih.val()),
+        grad(&g_fused, net.layers[0].w_ih.val()),
+    );
+    assert!(
+        a.iter().zip(&c).any(|(x, y)| (x - y).abs() > 1e-3),
+        "feedback had no effect"
+    );
+}
+
 #[test]
 fn feedback_training_is_seeded_and_its_setting_validated() {
     let demos = common::fixture_set(4, 80, 9);
