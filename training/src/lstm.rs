@@ -754,10 +754,14 @@ pub fn import(model: &LstmModel, device: &Device) -> Result<LstmNet> {
     })
 }
 
+/// Timed epochs of [`reference_epoch`] (their median is reported).
+pub const REFERENCE_TIMED_EPOCHS: usize = 5;
+
 /// The reference epoch workload of the speed goal: windows of `window` steps with stride
 /// 1 over one sequence, each from zero state, `batch` windows per Adam step, L1 on every step's
-/// output. Returns the number of windows and the epoch's wall time in ms (after one untimed
-/// warm-up epoch).
+/// output. Returns the number of windows and the epoch's wall time in ms: the median of
+/// [`REFERENCE_TIMED_EPOCHS`] epochs after one untimed warm-up epoch (single epochs on a shared
+/// 2-core machine scatter by up to 2×).
 pub fn reference_epoch(
     seq: &Sequence,
     layers: usize,
@@ -792,9 +796,9 @@ pub fn reference_epoch(
         .collect();
     let mut net = LstmNet::new(layers, hidden, seed, &device);
     let mut optim = AdamConfig::new().init();
-    let mut ms = 0.0;
+    let mut times = Vec::with_capacity(REFERENCE_TIMED_EPOCHS);
     let feed = FeedMap::new(&input_norm, &output_norm);
-    for pass in 0..2 {
+    for pass in 0..=REFERENCE_TIMED_EPOCHS {
         let start = Instant::now();
         for lanes in &batches {
             let (y, _) = lanes.targets(0, window, &device);
@@ -810,9 +814,10 @@ pub fn reference_epoch(
             let grads = GradientsParams::from_grads(loss.backward(), &net);
             net = optim.step(1e-3, net, grads);
         }
-        if pass == 1 {
-            ms = start.elapsed().as_secs_f64() * 1e3;
+        if pass > 0 {
+            times.push(start.elapsed().as_secs_f64() * 1e3);
         }
     }
-    Ok((n_windows, ms))
+    times.sort_by(f64::total_cmp);
+    Ok((n_windows, times[times.len() / 2]))
 }

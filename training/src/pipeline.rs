@@ -154,8 +154,9 @@ pub struct LstmReport {
     pub best_epoch: usize,
     /// Mean wall time of one training epoch of this run, ms.
     pub train_epoch_ms: f64,
-    /// Wall time of one epoch of the reference workload ([`Self::epoch_workload`]), ms (absent
-    /// when not measured).
+    /// Wall time of one epoch of the reference workload ([`Self::epoch_workload`]), ms: the
+    /// median of 5 epochs after a warm-up ([`crate::lstm::reference_epoch`]); absent when not
+    /// measured.
     pub epoch_ms: Option<f64>,
     /// The reference workload.
     pub epoch_workload: Option<EpochWorkload>,
