@@ -1,12 +1,15 @@
 //! The reference LSTM epoch (issue #5): 1470 steps, windows of 50 with stride 1 (1421 windows),
-//! batch 64, Adam, L1, the 2 × 32 net through the fused LSTM op (one autodiff node per window,
-//! own BPTT) on burn flex + autodiff. Prints ms per epoch; compare with PyTorch 2.15 on one thread
-//! (~190 ms here), stock burn `Lstm` (~1.0 s) and the same net composed of burn's tensor ops
-//! (also ~1.0 s, before the op).
+//! batch 64, Adam, L1, the 2 × 32 net on burn flex + autodiff. Two variants: `fused` (training's
+//! path: the fused LSTM op, one autodiff node per window with its own BPTT) and `composed` (the
+//! same net composed of burn's tensor ops, `LstmNet::forward`: what the op replaced). Prints ms
+//! per epoch (`fused`: the median of 5 epochs after a warm-up, as `lstm.epoch_ms` in the training
+//! report); compare with PyTorch 2.15 on one thread (~190 ms here) and stock burn `Lstm` (~1.0 s).
 #![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
+use burn::optim::{AdamConfig, GradientsParams};
+use burn::tensor::Device;
 use criterion::{Criterion, criterion_group, criterion_main};
-use microassist_training::features::Sequence;
-use microassist_training::lstm::reference_epoch;
+use microassist_training::features::{Sequence, norm_of};
+use microassist_training::lstm::{Lanes, LstmNet, reference_epoch};
 
 /// A deterministic 1470-step sequence shaped like the (c) model's data.
 fn workload() -> Sequence {
@@ -26,6 +29,36 @@ fn workload() -> Sequence {
     Sequence { x, y }
 }
 
+/// One epoch of the same workload through the composed burn ops; returns its wall time.
+fn composed_epoch(seq: &Sequence) -> std::time::Duration {
+    let device = Device::flex().autodiff();
+    let (inorm, onorm) = (
+        norm_of(seq.x.iter().copied()),
+        norm_of(seq.y.iter().copied()),
+    );
+    let windows: Vec<Sequence> = (0..seq.len() - 49)
+        .map(|s| Sequence {
+            x: seq.x[s..s + 50].to_vec(),
+            y: seq.y[s..s + 50].to_vec(),
+        })
+        .collect();
+    let batches: Vec<Lanes> = windows
+        .chunks(64)
+        .map(|c| Lanes::new(&c.iter().collect::<Vec<_>>(), &inorm, &onorm))
+        .collect();
+    let mut net = LstmNet::new(2, 32, 1, &device);
+    let mut optim = AdamConfig::new().init();
+    let start = std::time::Instant::now();
+    for lanes in &batches {
+        let (x, y, _) = lanes.window(0, 50, &device);
+        let (pred, _) = net.forward(x, net.zero_state(lanes.lanes, &device));
+        let loss = (pred - y).abs().mean();
+        let grads = GradientsParams::from_grads(loss.backward(), &net);
+        net = optim.step(1e-3, net, grads);
+    }
+    start.elapsed()
+}
+
 fn bench(c: &mut Criterion) {
     let seq = workload();
     let mut g = c.benchmark_group("lstm_reference_epoch");
@@ -40,6 +73,9 @@ fn bench(c: &mut Criterion) {
             }
             total
         })
+    });
+    g.bench_function("composed_2x32_1421x50_b64", |b| {
+        b.iter_custom(|iters| (0..iters).map(|_| composed_epoch(&seq)).sum())
     });
     g.finish();
 }
