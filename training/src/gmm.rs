@@ -17,7 +17,8 @@
 //! - the convergence test is one subtraction per iteration (free).
 //!
 //! With the parameters linfa exposes (`n_runs` 1, `fit_scale` 1e4, f64 data in standard layout,
-//! tolerance kept at scikit-learn's 1e-3 so quality is not traded) the fit takes ~30–50 ms, not
+//! tolerance kept at scikit-learn's 1e-3 so quality is not traded) the fit takes ~30–75 ms (the
+//! machine's load moves it: 48 ms, then 57 and 75 ms on the bench in two sessions), not
 //! the 20 ms goal. Reaching 20 ms needs two changes inside linfa: (1) let `GmmParams` set the
 //! k-means init's `n_runs`/`tolerance` (or take initial means), e.g. a `kmeans_params` field
 //! used at algorithm.rs:138, which saves ~10 ms; (2) a fused, allocation-free E+M pass over the
