@@ -59,9 +59,10 @@ const HEADER: &str = "\
 # across scenario seeds (standard deviation of the collision rate over 6 scenario seeds with the
 # same models: 2.1 pp for (a), 0.9 pp for (b), 1.3 pp for (c); measured with
 # `microassist bench --scenario <ci-regression with seed 101..106> --models M`), so a float-level
-# change in the controllers or the world (another CPU, a kernel rewrite) passes and a real
-# regression does not. A change to training's numerics is another matter: the gate trains its
-# models, and other training arithmetic trains other models, whose rates move by about the spread
+# change in the controllers or the world (a kernel rewrite) passes and a real regression does
+# not. A change to training's numerics is another matter — including another CPU, where
+# matrixmultiply may pick another sgemm kernel: the gate trains its models, and other training
+# arithmetic trains other models, whose rates move by about the spread
 # across training runs (standard deviation 2.2 pp for (a), 1.8 pp for (b), 2.9 pp for (c) over
 # scenario seeds 101..106, models trained per seed: `microassist bench --scenario <ci-regression
 # with seed 101..106>`), which can exceed the margin. Then re-record the baseline and say so (the

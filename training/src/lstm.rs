@@ -30,9 +30,9 @@
 //! [`crate::rollout`]) it sees its own, and small errors of its own steps are read as the start of
 //! the wrong movement (exposure bias). With `feedback = p > 0` each training step's pipette input
 //! is, with probability p (seeded, per step and lane), the net's own previous output mapped back
-//! into input units ([`Feedback`]) instead of the demonstration's — scheduled sampling (Bengio et
+//! into input units ([`FeedMap`]) instead of the demonstration's — scheduled sampling (Bengio et
 //! al., NeurIPS 2015) — with the gradient flowing through the fed-back outputs within a window
-//! ([`LstmNet::forward_fed`]). Validation and deployment are unchanged (the kernel is fed whatever
+//! (the fused op's backward pass; [`LstmNet::forward_fed`] composes the same of burn's ops). Validation and deployment are unchanged (the kernel is fed whatever
 //! pipette step happened), so the parity test holds either way. The pipeline applies it to the
 //! (c) net only: (b)'s input at deployment is always the measured position.
 //!
@@ -47,8 +47,11 @@
 //!
 //! ## Determinism
 //! Weights are drawn from a seeded `ChaCha8Rng` (PyTorch's `U(−1/√H, 1/√H)`), the lane order is
-//! fixed, and the fused op runs single-threaded in a fixed order (its vector builds give the same
-//! bits; a test checks it): the same seed gives bit-identical weights on the same build.
+//! fixed, and the fused op runs single-threaded in a fixed order (the vector builds of its cell
+//! loops give the same bits; a test checks it): the same seed gives bit-identical weights on the
+//! same build and machine. matrixmultiply picks its sgemm kernel by CPU feature (fused
+//! multiply-adds where the CPU has them), so another CPU may round differently and train other
+//! models.
 
 use std::time::Instant;
 
@@ -566,7 +569,8 @@ const FEEDBACK_SALT: u64 = 0xfeed_bac4;
 pub struct TrainedLstm {
     /// The exported model (best validation epoch).
     pub model: LstmModel,
-    /// Validation MAE per axis at the best epoch, µm per step (deploy-style rollout in burn).
+    /// Validation MAE per axis at the best epoch, µm per step (deploy-style rollout through the
+    /// fused op).
     pub val_mae_um: [f64; 3],
     /// Epochs run (including those after the best, until early stopping).
     pub epochs: usize,
@@ -714,12 +718,29 @@ fn whole_rollout(net: &LstmNet, lanes: &Lanes) -> Result<Tensor<3>> {
     )
 }
 
-/// burn's forward of `net` over one sequence (physical units in and out), for parity checks.
+/// Training's forward pass (the fused op, run by burn) of `model` over one sequence from zero
+/// state, physical units in and out: what the parity test holds the deploy kernel to.
 pub fn burn_rollout(model: &LstmModel, seq: &Sequence) -> Result<Vec<[f32; 3]>> {
     let device = Device::flex();
     let net = import(model, &device)?;
     let lanes = Lanes::new(&[seq], &model.input_norm, &model.output_norm);
     let p = to_vec(whole_rollout(&net, &lanes)?)?;
+    Ok(p.chunks_exact(OUTPUT)
+        .map(|c| {
+            std::array::from_fn(|j| c[j] * model.output_norm.std[j] + model.output_norm.mean[j])
+        })
+        .collect())
+}
+
+/// The same rollout through burn's own composed tensor ops ([`LstmNet::forward`]): an independent
+/// reference for the parity test, sharing no code with the fused op or the deploy kernel.
+pub fn composed_rollout(model: &LstmModel, seq: &Sequence) -> Result<Vec<[f32; 3]>> {
+    let device = Device::flex();
+    let net = import(model, &device)?;
+    let lanes = Lanes::new(&[seq], &model.input_norm, &model.output_norm);
+    let (x, _, _) = lanes.window(0, lanes.steps, &device);
+    let (pred, _) = net.forward(x, net.zero_state(1, &device));
+    let p = to_vec(pred)?;
     Ok(p.chunks_exact(OUTPUT)
         .map(|c| {
             std::array::from_fn(|j| c[j] * model.output_norm.std[j] + model.output_norm.mean[j])

@@ -7,7 +7,7 @@ use std::sync::OnceLock;
 
 use microassist_policies::{LstmKernel, LstmKind, ModelSet};
 use microassist_training::features::sequence;
-use microassist_training::lstm::{LstmConfig, burn_rollout};
+use microassist_training::lstm::{LstmConfig, burn_rollout, composed_rollout};
 use microassist_training::pipeline::{TrainConfig, TrainingReport, split, train_models};
 
 fn config(seed: u64) -> TrainConfig {
@@ -104,20 +104,25 @@ fn deploy_kernel_reproduces_burn_forward_step_by_step() {
         (&m.lstm_absolute, LstmKind::Absolute),
     ] {
         let seq = sequence(demo, kind);
-        let burn = burn_rollout(model, &seq).unwrap();
-        let mut k = LstmKernel::new(model);
-        k.reset();
-        let mut worst = 0.0f32;
-        for (x, b) in seq.x.iter().zip(&burn) {
-            let out = k.step(x);
-            for j in 0..3 {
-                worst = worst.max((out[j] - b[j]).abs());
+        // training's forward pass (the fused op) and burn's own composed ops
+        for (what, burn) in [
+            ("fused op", burn_rollout(model, &seq).unwrap()),
+            ("composed burn ops", composed_rollout(model, &seq).unwrap()),
+        ] {
+            let mut k = LstmKernel::new(model);
+            k.reset();
+            let mut worst = 0.0f32;
+            for (x, b) in seq.x.iter().zip(&burn) {
+                let out = k.step(x);
+                for j in 0..3 {
+                    worst = worst.max((out[j] - b[j]).abs());
+                }
             }
+            assert!(
+                worst <= 1e-4,
+                "{kind:?}: kernel and {what} differ by {worst} µm"
+            );
         }
-        assert!(
-            worst <= 1e-4,
-            "{kind:?}: kernel and burn differ by {worst} µm"
-        );
     }
 }
 
@@ -221,12 +226,13 @@ fn forward_fed_matches_forward_without_feedback_and_feeds_outputs_back() {
 /// through the composed ops: the same outputs, the same final state and the same gradient of every
 /// parameter, with a carried-in state, a carried-in previous output and a mix of fed-back steps
 /// (including the window's first step, fed from the carried output).
-#[test]
-fn fused_op_matches_burn_autodiff_through_the_composed_ops() {
-    use burn::tensor::{Device, Tensor, TensorData};
+fn fused_matches_composed(
+    (layers, hidden, t, b): (usize, usize, usize, usize),
+    fed: bool,
+    device: burn::tensor::Device,
+) {
+    use burn::tensor::{Tensor, TensorData};
     use microassist_training::lstm::{Carry, FeedMap, Feedback, LstmNet};
-    let device = Device::flex().autodiff();
-    let (layers, hidden, t, b) = (2, 8, 7, 3);
     let net = LstmNet::new(layers, hidden, 11, &device);
     let wave = |n: usize, a: usize, m: usize| -> Vec<f32> {
         (0..n)
@@ -241,7 +247,7 @@ fn fused_op_matches_burn_autodiff_through_the_composed_ops() {
     let (inorm, onorm) = (norm(0.5, 2.0), norm(-0.25, 4.0));
     let mut own = vec![0.0f32; t * b];
     for (k, o) in own.iter_mut().enumerate() {
-        *o = f32::from(u8::from(k % 3 != 1));
+        *o = f32::from(u8::from(fed && k % 3 != 1));
     }
     let carry0 = Carry {
         h: wave(layers * b * hidden, 7, 5),
@@ -356,19 +362,86 @@ fn fused_op_matches_burn_autodiff_through_the_composed_ops() {
         "dhead_b",
     );
     // the fed-back path carries gradient: without it the first layer's gradient differs
-    let mut carry = carry0.clone();
-    let plain = net
-        .forward_window(&xs, (t, b), &[], FeedMap::new(&inorm, &onorm), &mut carry)
-        .unwrap();
-    let g_plain = (plain * w()).sum().backward();
-    let (a, c) = (
-        grad(&g_plain, net.layers[0].w_ih.val()),
-        grad(&g_fused, net.layers[0].w_ih.val()),
+    if fed && t > 1 {
+        let mut carry = carry0.clone();
+        let plain = net
+            .forward_window(&xs, (t, b), &[], FeedMap::new(&inorm, &onorm), &mut carry)
+            .unwrap();
+        let g_plain = (plain * w()).sum().backward();
+        let (a, c) = (
+            grad(&g_plain, net.layers[0].w_ih.val()),
+            grad(&g_fused, net.layers[0].w_ih.val()),
+        );
+        assert!(
+            a.iter().zip(&c).any(|(x, y)| (x - y).abs() > 1e-3),
+            "feedback had no effect"
+        );
+    }
+}
+
+#[test]
+fn fused_op_matches_burn_autodiff_through_the_composed_ops() {
+    use burn::tensor::Device;
+    let ad = || Device::flex().autodiff();
+    // (layers, hidden, steps, lanes), steps fed back or not
+    fused_matches_composed((2, 8, 7, 3), true, ad());
+    fused_matches_composed((1, 5, 4, 1), true, ad());
+    fused_matches_composed((3, 6, 3, 2), false, ad());
+    fused_matches_composed((2, 17, 1, 2), true, ad());
+    // burn's gradient checkpointing does not change the op (it keeps its own tape)
+    let balanced = Device::flex().autodiff().gradient_checkpointing();
+    fused_matches_composed((2, 8, 5, 2), true, balanced);
+}
+
+/// The fused op refuses what it cannot run, naming it: wrong parameter count, window or state
+/// sizes, feedback marks other than 0 and 1, and shapes whose sizes overflow.
+#[test]
+fn fused_op_refuses_bad_shapes_and_marks() {
+    use burn::tensor::Device;
+    use microassist_training::lstm::{Carry, FeedMap, LstmNet};
+    let net = LstmNet::new(1, 3, 1, &Device::flex());
+    let feed = FeedMap {
+        scale: [1.0; 3],
+        offset: [0.0; 3],
+    };
+    let err = |x: &[f32], dims: (usize, usize), own: &[f32], carry: &mut Carry| {
+        net.forward_window(x, dims, own, feed, carry)
+            .unwrap_err()
+            .to_string()
+    };
+    let mut ok = Carry::zero(1, 2, 3);
+    assert!(
+        net.forward_window(&[0.0; 24], (2, 2), &[0.0, 1.0, 1.0, 0.0], feed, &mut ok)
+            .is_ok()
+    );
+    assert!(err(&[0.0; 23], (2, 2), &[], &mut Carry::zero(1, 2, 3)).contains("window of 23"));
+    assert!(
+        err(&[0.0; 24], (2, 2), &[0.5; 4], &mut Carry::zero(1, 2, 3)).contains("mark 0 is 0.5")
     );
     assert!(
-        a.iter().zip(&c).any(|(x, y)| (x - y).abs() > 1e-3),
-        "feedback had no effect"
+        err(
+            &[0.0; 24],
+            (2, 2),
+            &[f32::NAN; 4],
+            &mut Carry::zero(1, 2, 3)
+        )
+        .contains("NaN")
     );
+    assert!(err(&[0.0; 24], (2, 2), &[], &mut Carry::zero(1, 3, 3)).contains("carried state"));
+    // a lane count whose buffer sizes wrap around usize is refused before anything is sized
+    let huge = usize::MAX / 3 + 1;
+    let mut tiny = Carry {
+        h: vec![0.0],
+        c: vec![0.0],
+        prev: vec![0.0],
+    };
+    assert!(err(&[0.0; 2], (1, huge), &[], &mut tiny).contains("too large"));
+    let other = LstmNet::new(2, 3, 1, &Device::flex());
+    let e = other
+        .forward_window(&[0.0; 24], (2, 2), &[], feed, &mut Carry::zero(1, 2, 3))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("carried state"), "{e}");
 }
 
 #[test]

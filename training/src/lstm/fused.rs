@@ -19,17 +19,23 @@
 //! the net's own previous outputs and the gradient flows through them within the window, exactly
 //! as [`super::LstmNet::forward_fed`] composes it. The activations are the deploy kernel's
 //! ([`microassist_policies::sigmoid`], [`microassist_policies::tanh`]), so training's forward pass
-//! and deployment differ only in the order of their sums. Tests check the forward pass and every
-//! gradient against burn's autodiff through the composed ops.
+//! and deployment differ only in the order of their sums (and sgemm's fused multiply-adds, on
+//! CPUs that have them). The backward pass uses the exact functions' derivatives at the
+//! approximated values (`σ(1 − σ)`, `1 − tanh²`), which differ from the approximation's own
+//! derivative by ~1e-6. Tests check the forward pass and every gradient against burn's autodiff
+//! through the composed ops, for 1–3 layers, one and several lanes, with and without feedback.
 
 use std::sync::Arc;
 
 use burn::backend::autodiff::checkpoint::base::Checkpointer;
-use burn::backend::autodiff::checkpoint::strategy::NoCheckpointing;
+use burn::backend::autodiff::checkpoint::strategy::{
+    BalancedCheckpointing, CheckpointStrategy, NoCheckpointing,
+};
 use burn::backend::autodiff::grads::Gradients;
 use burn::backend::autodiff::ops::{Backward, Ops, OpsKind};
 use burn::backend::flex::FlexTensor;
-use burn::backend::{Autodiff, Flex};
+use burn::backend::{Autodiff, DispatchKindConversion, Flex, GradientCheckpointingStrategy};
+use burn::tensor::DispatchTensor;
 use burn::tensor::{Tensor, TensorData};
 use microassist_policies::{Isa, sigmoid, tanh};
 
@@ -150,15 +156,18 @@ fn gemm(
     beta: f32,
     c: &mut [f32],
 ) {
-    // The bounds the pointer walk below relies on; they hold by construction, and a violation is
-    // a bug here, never a data error.
-    assert!(a.len() >= m * k && b.len() >= k * n && c.len() >= m * n);
+    // The bounds the pointer walk below relies on (products checked: a wrapped product would
+    // pass a plain comparison); they hold by construction, and a violation is a bug here, never a
+    // data error ([`forward_window`] refuses shapes whose sizes overflow).
+    let fits = |len: usize, r: usize, c: usize| r.checked_mul(c).is_some_and(|n| len >= n);
+    assert!(fits(a.len(), m, k) && fits(b.len(), k, n) && fits(c.len(), m, n));
     let (rsa, csa) = if ta { (1, m) } else { (k, 1) };
     let (rsb, csb) = if tb { (1, k) } else { (n, 1) };
     let s = |v: usize| v as isize;
     // SAFETY: with the strides above, A's elements are read at row·rsa + col·csa < m·k for
-    // row < m, col < k (either layout), B's below k·n, C's below m·n; the assert bounds all three
-    // slices, and `c` is borrowed mutably, so it aliases neither input.
+    // row < m, col < k (either layout), B's below k·n, C's below m·n, and none of these products
+    // wraps (checked above); the assert bounds all three slices by them, and `c` is borrowed
+    // mutably, so it aliases neither input.
     unsafe {
         matrixmultiply::sgemm(
             m,
@@ -310,14 +319,19 @@ macro_rules! isa_builds {
         #[allow(unsafe_code, clippy::too_many_arguments)] // calling #[target_feature] functions
         fn $name(isa: Isa, $($arg: $ty),*) {
             match isa {
-                Isa::Baseline => $body($($arg),*),
-                // SAFETY: `isa` is `Avx2` / `Avx512` only when `is_x86_feature_detected!`
-                // reported that feature on this CPU (`Isa::detect`), the one precondition of
-                // calling a `#[target_feature]` function.
+                // SAFETY: each arm runs only when `is_x86_feature_detected!` reports its feature on
+                // this CPU (checked here, whatever `isa` says: any `Isa` value is safe to pass),
+                // the one precondition of calling a `#[target_feature]` function.
                 #[cfg(target_arch = "x86_64")]
-                Isa::Avx2 => unsafe { $avx2($($arg),*) },
+                Isa::Avx2 if std::arch::is_x86_feature_detected!("avx2") => unsafe {
+                    $avx2($($arg),*)
+                },
                 #[cfg(target_arch = "x86_64")]
-                Isa::Avx512 => unsafe { $avx512($($arg),*) },
+                Isa::Avx512 if std::arch::is_x86_feature_detected!("avx512f") => unsafe {
+                    $avx512($($arg),*)
+                },
+                // the same code without the wider vectors (the same bits)
+                _ => $body($($arg),*),
             }
         }
 
@@ -545,9 +559,8 @@ fn backward(tape: &Tape, dy: &[f32]) -> Vec<f32> {
                 for lane in 0..b {
                     if tape.own[t * b + lane] > 0.0 {
                         for j in 0..OUTPUT {
-                            dy_prev[lane * OUTPUT + j] += tape.own[t * b + lane]
-                                * d_in[lane * INPUT + 3 + j]
-                                * tape.feed.scale[j];
+                            dy_prev[lane * OUTPUT + j] +=
+                                d_in[lane * INPUT + 3 + j] * tape.feed.scale[j];
                         }
                     }
                 }
@@ -641,6 +654,31 @@ pub fn forward_window(
     if layers == 0 || hidden == 0 {
         return bad(format!("needs at least one layer and unit, got {dims:?}"));
     }
+    // Every buffer and product the op forms is at most one of these two sizes; refusing shapes
+    // where they overflow keeps every size computation below exact.
+    let widest = hidden.max(INPUT);
+    let product = |f: &[Option<usize>]| {
+        f.iter()
+            .try_fold(1usize, |acc, &v| v.and_then(|v| acc.checked_mul(v)))
+    };
+    let largest = product(&[
+        steps.checked_add(1),
+        Some(lanes),
+        Some(4),
+        Some(widest),
+        Some(layers),
+    ]);
+    let params_bound = product(&[
+        Some(4),
+        Some(widest),
+        widest
+            .checked_mul(2)
+            .and_then(|w| w.checked_add(1 + OUTPUT)),
+        Some(layers),
+    ]);
+    if largest.is_none() || params_bound.is_none() {
+        return bad(format!("{dims:?} is too large to address"));
+    }
     if params.dims()[0] != dims.params() {
         return bad(format!(
             "{} parameters for {dims:?}, which needs {}",
@@ -655,6 +693,13 @@ pub fn forward_window(
             own.len()
         ));
     }
+    if let Some(k) = own.iter().position(|&o| o != 0.0 && o != 1.0) {
+        return bad(format!(
+            "feedback mark {k} is {}; marks are 0 (the demonstration's input) or 1 (the net's own \
+             previous output)",
+            own[k]
+        ));
+    }
     let state = layers * lanes * hidden;
     if carry.h.len() != state || carry.c.len() != state || carry.prev.len() != lanes * OUTPUT {
         return bad(format!("carried state does not fit {dims:?}"));
@@ -665,38 +710,64 @@ pub fn forward_window(
         Vec::new()
     };
     let shape = [steps, lanes, OUTPUT];
-    if params.device().is_autodiff() {
-        let ad = params
-            .try_into_primitive::<Autodiff<Flex>>()
-            .map_err(|e| TrainingError::Lstm(format!("fused LSTM needs autodiff flex: {e:?}")))?;
-        let tape = forward(
-            Isa::detect(),
-            dims,
-            flex_vec(ad.primitive())?,
-            x,
-            own,
-            feed,
-            carry,
-        );
-        let out = FlexTensor::from_data(TensorData::new(tape.y.clone(), shape));
-        let out = match FusedLstmBackward
-            .prepare::<NoCheckpointing>([ad.node()])
-            .compute_bound()
-            .stateful()
-        {
-            OpsKind::Tracked(prep) => prep.finish(Arc::new(tape), out),
-            OpsKind::UnTracked(prep) => prep.finish(out),
-        };
-        Ok(Tensor::from_primitive::<Autodiff<Flex>>(out))
-    } else {
-        let flat = params
-            .try_into_primitive::<Flex>()
-            .map_err(|e| TrainingError::Lstm(format!("fused LSTM needs flex: {e:?}")))?;
-        let tape = forward(Isa::detect(), dims, flex_vec(&flat)?, x, own, feed, carry);
-        Ok(Tensor::from_primitive::<Flex>(FlexTensor::from_data(
-            TensorData::new(tape.y, shape),
-        )))
+    match params.gradient_checkpointing_strategy() {
+        None => {
+            let flat = params
+                .try_into_primitive::<Flex>()
+                .map_err(|e| TrainingError::Lstm(format!("fused LSTM needs flex: {e:?}")))?;
+            let tape = forward(Isa::detect(), dims, flex_vec(&flat)?, x, own, feed, carry);
+            Ok(Tensor::from_primitive::<Flex>(FlexTensor::from_data(
+                TensorData::new(tape.y, shape),
+            )))
+        }
+        // The op keeps its own tape, so burn's checkpointing strategy changes nothing in it.
+        Some(GradientCheckpointingStrategy::Disabled) => {
+            tracked::<NoCheckpointing>(params, dims, x, own, feed, carry)
+        }
+        Some(GradientCheckpointingStrategy::Balanced) => {
+            tracked::<BalancedCheckpointing>(params, dims, x, own, feed, carry)
+        }
     }
+}
+
+/// [`forward_window`] on autodiff flex with checkpointing strategy `C`: records the op's node.
+fn tracked<C>(
+    params: Tensor<1>,
+    dims: Dims,
+    x: &[f32],
+    own: Vec<f32>,
+    feed: FeedMap,
+    carry: &mut Carry,
+) -> Result<Tensor<3>>
+where
+    C: CheckpointStrategy,
+    DispatchTensor: DispatchKindConversion<Autodiff<Flex, C>>,
+{
+    let ad = params
+        .try_into_primitive::<Autodiff<Flex, C>>()
+        .map_err(|e| TrainingError::Lstm(format!("fused LSTM needs autodiff flex: {e:?}")))?;
+    let tape = forward(
+        Isa::detect(),
+        dims,
+        flex_vec(ad.primitive())?,
+        x,
+        own,
+        feed,
+        carry,
+    );
+    let out = FlexTensor::from_data(TensorData::new(
+        tape.y.clone(),
+        [dims.steps, dims.lanes, OUTPUT],
+    ));
+    let out = match FusedLstmBackward
+        .prepare::<C>([ad.node()])
+        .compute_bound()
+        .stateful()
+    {
+        OpsKind::Tracked(prep) => prep.finish(Arc::new(tape), out),
+        OpsKind::UnTracked(prep) => prep.finish(out),
+    };
+    Ok(Tensor::from_primitive::<Autodiff<Flex, C>>(out))
 }
 
 #[cfg(test)]
