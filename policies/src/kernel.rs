@@ -33,9 +33,9 @@ use crate::LstmModel;
 
 /// The vector builds of the kernels: the layer step here (each with its own gate-block width, see
 /// the module docs) and the cell loops of training's fused LSTM op. Every build does the same IEEE
-/// operations in the same order (no fused multiply-add), so all give the same bits. Any value is
-/// safe to hand to the kernels: they re-check the CPU before running a build, and run the
-/// portable one where the CPU lacks the feature.
+/// operations in the same order (no fused multiply-add), so all give the same bits. No public
+/// function takes an `Isa` into a `#[target_feature]` build unchecked: the deploy kernel takes its
+/// build from [`Isa::detect`] at construction, and the fused op re-checks the CPU at each call.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Isa {
     /// Whatever the target guarantees (SSE2 on x86-64, 4 lanes): 32 gates per block.
@@ -330,24 +330,16 @@ fn head_transposed(w: &[f32], out: usize, hidden: usize) -> Vec<[f32; HEAD_LANES
 #[allow(unsafe_code)] // calling #[target_feature] functions; see SAFETY.
 fn run_layers(isa: Isa, blk: usize, layers: &mut [KernelLayer], x: &[f32], gates: &mut [f32]) {
     match isa {
-        // SAFETY: each arm runs only when `is_x86_feature_detected!` reports its feature on this
-        // CPU (checked here, whatever `isa` says: `Isa` is public, any value is safe), which is
-        // the one precondition of calling a `#[target_feature]` function. The check is a load of
-        // std's cached detection bits.
+        Isa::Baseline => layers_step::<32>(layers, x, gates),
+        // SAFETY: the kernel's `isa` is a private field set only by `LstmKernel::new` from
+        // `Isa::detect` (and, in tests, by `with_isa` from `Isa::available`), so it is `Avx2` /
+        // `Avx512` only when `is_x86_feature_detected!` reported that feature on this CPU: the
+        // one precondition of calling a `#[target_feature]` function. (Not re-checked here: this
+        // is the control path's hot loop.)
         #[cfg(target_arch = "x86_64")]
-        Isa::Avx2 if std::arch::is_x86_feature_detected!("avx2") => unsafe {
-            layers_step_avx2(blk, layers, x, gates)
-        },
+        Isa::Avx2 => unsafe { layers_step_avx2(blk, layers, x, gates) },
         #[cfg(target_arch = "x86_64")]
-        Isa::Avx512 if std::arch::is_x86_feature_detected!("avx512f") => unsafe {
-            layers_step_avx512(blk, layers, x, gates)
-        },
-        // the portable build, in the block width the weights were laid out for
-        _ => match blk {
-            32 => layers_step::<32>(layers, x, gates),
-            64 => layers_step::<64>(layers, x, gates),
-            _ => layers_step::<128>(layers, x, gates),
-        },
+        Isa::Avx512 => unsafe { layers_step_avx512(blk, layers, x, gates) },
     }
 }
 
