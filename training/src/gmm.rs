@@ -6,26 +6,29 @@
 //! Where linfa 0.8.1's fit spends its time (`linfa-clustering/src/gaussian_mixture/algorithm.rs`):
 //! - k-means initialisation, `GaussianMixtureModel::new` (line 138): a `KMeans` with linfa's
 //!   defaults — 10 k-means++ restarts, up to 300 Lloyd iterations, tolerance 1e-4 — that
-//!   `GmmParams` cannot change: ~100 ms of the stock ~150 ms on the bench workload here (one
-//!   restart: ~11 ms). `fit_scale = 1e4` makes each restart stop after about one Lloyd step
-//!   (~14 ms for all ten).
-//! - EM iterations, ~1.4 ms each (24–64 iterations to the 1e-3 tolerance): the E step
-//!   (`estimate_log_gaussian_prob`, line 382) copies the whole data set (`observations.to_owned()`)
-//!   and allocates n × 3 temporaries per component, the M step exponentiates all responsibilities
-//!   into a new array (`m_step`, line 315) and `estimate_gaussian_covariances_full` (lines
-//!   254–255) allocates an n × 3 difference and a strided 3 × n weighted copy per component.
+//!   `GmmParams` cannot change: ~100 ms of the stock ~150 ms on the bench workload here.
+//!   `fit_scale = 1e4` makes each restart stop after about one Lloyd step, but the ten k-means++
+//!   seedings (ndarray's `sq_l2_dist` per point and centroid) still cost about half of the fit.
+//! - EM iterations (24–64 to the 1e-3 tolerance): the E step (`estimate_log_gaussian_prob`,
+//!   line 382) copies the whole data set (`observations.to_owned()`) per component, the M step
+//!   exponentiates all responsibilities into a new array (`m_step`, line 315) and
+//!   `estimate_gaussian_covariances_full` (lines 254–255) allocates an n × 3 difference and a
+//!   strided 3 × n weighted copy per component.
 //! - the convergence test is one subtraction per iteration (free).
 //!
-//! With the parameters linfa exposes (`n_runs` 1, `fit_scale` 1e4, f64 data in standard layout,
-//! tolerance kept at scikit-learn's 1e-3 so quality is not traded) the fit takes ~30–75 ms (the
-//! machine's load moves it: 48 ms, then 57 and 75 ms on the bench in two sessions), not
-//! the 20 ms goal. Reaching 20 ms needs two changes inside linfa: (1) let `GmmParams` set the
-//! k-means init's `n_runs`/`tolerance` (or take initial means), e.g. a `kmeans_params` field
-//! used at algorithm.rs:138, which saves ~10 ms; (2) a fused, allocation-free E+M pass over the
-//! rows (per row: the K Mahalanobis distances by forward substitution with the Cholesky factors,
-//! log-sum-exp, then the responsibility-weighted sums of x and x xᵀ), replacing lines 243–261,
-//! 306–327 and 339–390: this crate's own per-row pass (`mean_log_likelihood`, the E step's work)
-//! takes ~0.3 ms on 2000 × 10, so ~40 iterations would fit in ~15 ms.
+//! With the parameters linfa exposes (`n_runs` 1, `fit_scale` 1e4, tolerance kept at
+//! scikit-learn's 1e-3 so quality is not traded) the fit takes ~30–75 ms (the machine's load moves
+//! it: 48 ms, then 50–75 ms on the bench in two sessions), not the 20 ms goal. The data's layout
+//! does not move it (column-major: 52 ms against 50 ms row-major, the same log-likelihood).
+//! Measured with linfa patched (`training/upstream/linfa-clustering-0.8.1-gmm-speed.patch`, not
+//! applied to the build; bench runs within minutes of the unpatched 50 ms):
+//! - one k-means++ restart for the init (`.n_runs(1)` on the `KMeans` at algorithm.rs:138; upstream
+//!   this would be a `GmmParams` setting): **24 ms**, mean log-likelihood −2.859 against −2.832 with
+//!   ten restarts (linfa stock: −2.885);
+//! - plus an allocation-free per-row E step and covariance estimate (no data-set copies per
+//!   component): **21 ms**; the per-row pass alone, with ten restarts, gives 47 ms.
+//!
+//! So the goal needs the init's restarts settable inside linfa; the EM rewrite adds little.
 //!
 //! linfa specifics handled here:
 //! - linfa's own `n_runs` does not restart EM from a new initialisation (the second run continues
