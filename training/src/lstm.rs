@@ -288,8 +288,8 @@ impl LstmNet {
         }
     }
 
-    /// The training and validation forward pass: the fused op ([`fused`]) over one window `x`
-    /// (`[steps, lanes, 6]`, normalised, time-major) from `carry`, which it advances. `own`
+    /// The training and validation forward pass: the fused op (module `lstm::fused`) over one
+    /// window `x` (`[steps, lanes, 6]`, normalised, time-major) from `carry`, which it advances. `own`
     /// (`[steps, lanes]` or empty) marks the steps fed back as in [`Self::forward_fed`]. Returns
     /// the normalised outputs `[steps, lanes, 3]`; the same values as [`Self::forward_fed`] (up to
     /// the order of sums and the activations' approximation), with the gradient computed by the
