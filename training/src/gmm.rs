@@ -23,8 +23,8 @@
 //! Measured with linfa patched (`training/upstream/linfa-clustering-0.8.1-gmm-speed.patch`, not
 //! applied to the build; bench runs within minutes of the unpatched 50 ms):
 //! - one k-means++ restart for the init (`.n_runs(1)` on the `KMeans` at algorithm.rs:138; upstream
-//!   this would be a `GmmParams` setting): **24 ms**, mean log-likelihood −2.859 against −2.832 with
-//!   ten restarts (linfa stock: −2.885);
+//!   this would be a `GmmParams` setting): **24 ms**, mean log-likelihood −2.859 against −2.832
+//!   with ten restarts (linfa stock: −2.885);
 //! - plus an allocation-free per-row E step and covariance estimate (no data-set copies per
 //!   component): **21 ms**; the per-row pass alone, with ten restarts, gives 47 ms.
 //!

@@ -31,10 +31,11 @@
 //! the wrong movement (exposure bias). With `feedback = p > 0` each training step's pipette input
 //! is, with probability p (seeded, per step and lane), the net's own previous output mapped back
 //! into input units ([`FeedMap`]) instead of the demonstration's — scheduled sampling (Bengio et
-//! al., NeurIPS 2015) — with the gradient flowing through the fed-back outputs within a window
-//! (the fused op's backward pass; [`LstmNet::forward_fed`] composes the same of burn's ops). Validation and deployment are unchanged (the kernel is fed whatever
-//! pipette step happened), so the parity test holds either way. The pipeline applies it to the
-//! (c) net only: (b)'s input at deployment is always the measured position.
+//! al., NeurIPS 2015) — with the gradient flowing through the fed-back outputs within a window (the
+//! fused op's backward pass; [`LstmNet::forward_fed`] composes the same of burn's ops). Validation
+//! and deployment are unchanged (the kernel is fed whatever pipette step happened), so the parity
+//! test holds either way. The pipeline applies it to the (c) net only: (b)'s input at deployment is
+//! always the measured position.
 //!
 //! Measured on the default set (`microassist demo --seed 1`, 2 × 32, the 400-epoch budget, Fig. 8
 //! seeds 77–81, ≥ 20° of roll in 10 s without a tip contact; scratch sweep over train seeds 1–5):
@@ -289,8 +290,8 @@ impl LstmNet {
     }
 
     /// The training and validation forward pass: the fused op (module `lstm::fused`) over one
-    /// window `x` (`[steps, lanes, 6]`, normalised, time-major) from `carry`, which it advances. `own`
-    /// (`[steps, lanes]` or empty) marks the steps fed back as in [`Self::forward_fed`]. Returns
+    /// window `x` (`[steps, lanes, 6]`, normalised, time-major) from `carry`, which it advances.
+    /// `own` (`[steps, lanes]` or empty) marks the steps fed back as in [`Self::forward_fed`]. Returns
     /// the normalised outputs `[steps, lanes, 3]`; the same values as [`Self::forward_fed`] (up to
     /// the order of sums and the activations' approximation), with the gradient computed by the
     /// op's own backward pass.
