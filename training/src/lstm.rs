@@ -8,7 +8,7 @@
 //! ([`LstmNet::forward_window`], module `fused`): the whole net over a window as one node of
 //! burn's autodiff graph, with its own backward pass (BPTT), because the same net composed of
 //! burn's tensor ops costs ~1 500 graph nodes per window and ran the reference epoch in ~1 s
-//! against PyTorch's 190 ms (`cargo bench -p microassist-training --bench lstm_epoch`: 130–150 ms
+//! against PyTorch's 190 ms (`cargo bench -p microassist-training --bench lstm_epoch`: 105–135 ms
 //! with the op). [`LstmNet::forward`] and [`LstmNet::forward_fed`] are the same net composed of
 //! burn's ops; a test checks the op's outputs and every parameter gradient against burn's
 //! autodiff through them.

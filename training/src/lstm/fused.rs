@@ -25,6 +25,7 @@
 //! derivative by ~1e-6. Tests check the forward pass and every gradient against burn's autodiff
 //! through the composed ops, for 1–3 layers, one and several lanes, with and without feedback.
 
+use std::cell::RefCell;
 use std::sync::Arc;
 
 use burn::backend::autodiff::checkpoint::base::Checkpointer;
@@ -116,6 +117,43 @@ impl Carry {
     }
 }
 
+thread_local! {
+    /// Buffers of finished tapes, reused by the next window: a window's tape is ~9 MB (2 × 32,
+    /// 64 lanes × 50 steps), and zeroing fresh ones cost ~15 % of an epoch.
+    static POOL: RefCell<Vec<Vec<f32>>> = const { RefCell::new(Vec::new()) };
+}
+
+/// A buffer of length `n` from the pool (the smallest that holds `n`), or a new one. Its
+/// contents are NOT zero: every caller overwrites every element before reading it (the
+/// determinism test, which trains twice in one process, would see a stale read).
+fn take(n: usize) -> Vec<f32> {
+    let mut v = POOL
+        .with(|p| {
+            let mut p = p.borrow_mut();
+            let best = p
+                .iter()
+                .enumerate()
+                .filter(|(_, v)| v.capacity() >= n)
+                .min_by_key(|(_, v)| v.capacity())
+                .map(|(i, _)| i);
+            best.map(|i| p.swap_remove(i))
+        })
+        .unwrap_or_default();
+    v.resize(n, 0.0);
+    v
+}
+
+/// Returns a buffer to the pool (kept small: a few tapes' worth).
+fn give(v: Vec<f32>) {
+    const KEEP: usize = 32;
+    POOL.with(|p| {
+        let mut p = p.borrow_mut();
+        if p.len() < KEEP && v.capacity() > 0 {
+            p.push(v);
+        }
+    });
+}
+
 /// What the forward pass records for the backward pass.
 struct Tape {
     isa: Isa,
@@ -136,6 +174,18 @@ struct Tape {
     tcs: Vec<Vec<f32>>,
     /// Outputs `[steps, lanes, 3]`.
     y: Vec<f32>,
+}
+
+impl Drop for Tape {
+    fn drop(&mut self) {
+        give(std::mem::take(&mut self.x));
+        give(std::mem::take(&mut self.y));
+        for v in [&mut self.acts, &mut self.hs, &mut self.cs, &mut self.tcs] {
+            for b in v.drain(..) {
+                give(b);
+            }
+        }
+    }
 }
 
 impl std::fmt::Debug for Tape {
@@ -424,16 +474,17 @@ fn forward(
         dims,
         own,
         feed,
-        x: x.to_vec(),
-        acts: (0..layers).map(|_| vec![0.0; steps * b * g4]).collect(),
-        hs: (0..layers)
-            .map(|_| vec![0.0; (steps + 1) * b * h])
-            .collect(),
-        cs: (0..layers)
-            .map(|_| vec![0.0; (steps + 1) * b * h])
-            .collect(),
-        tcs: (0..layers).map(|_| vec![0.0; steps * b * h]).collect(),
-        y: vec![0.0; steps * b * OUTPUT],
+        // pooled buffers: every element is written below before it is read
+        x: {
+            let mut v = take(x.len());
+            v.copy_from_slice(x);
+            v
+        },
+        acts: (0..layers).map(|_| take(steps * b * g4)).collect(),
+        hs: (0..layers).map(|_| take((steps + 1) * b * h)).collect(),
+        cs: (0..layers).map(|_| take((steps + 1) * b * h)).collect(),
+        tcs: (0..layers).map(|_| take(steps * b * h)).collect(),
+        y: take(steps * b * OUTPUT),
         params: Vec::new(),
     };
     let bh = b * h;
@@ -526,7 +577,8 @@ fn backward(tape: &Tape, dy: &[f32]) -> Vec<f32> {
     let p = &tape.params;
     let mut grad = vec![0.0f32; n_params];
     // dG per layer, [steps, lanes, 4H]
-    let mut dg: Vec<Vec<f32>> = (0..layers).map(|_| vec![0.0; steps * b * g4]).collect();
+    // pooled: every step's block is written by `cell_backward` before it is read
+    let mut dg: Vec<Vec<f32>> = (0..layers).map(|_| take(steps * b * g4)).collect();
     // the outputs' total gradient (loss + fed-back path), [steps, lanes, 3]
     let mut dy_all = dy.to_vec();
     let mut dh_next: Vec<Vec<f32>> = (0..layers).map(|_| vec![0.0; bh]).collect();
@@ -596,6 +648,9 @@ fn backward(tape: &Tape, dy: &[f32]) -> Vec<f32> {
         for (s, &v) in gb.iter_mut().zip(row) {
             *s += v;
         }
+    }
+    for v in dg {
+        give(v);
     }
     grad
 }
@@ -715,9 +770,9 @@ pub fn forward_window(
             let flat = params
                 .try_into_primitive::<Flex>()
                 .map_err(|e| TrainingError::Lstm(format!("fused LSTM needs flex: {e:?}")))?;
-            let tape = forward(Isa::detect(), dims, flex_vec(&flat)?, x, own, feed, carry);
+            let mut tape = forward(Isa::detect(), dims, flex_vec(&flat)?, x, own, feed, carry);
             Ok(Tensor::from_primitive::<Flex>(FlexTensor::from_data(
-                TensorData::new(tape.y, shape),
+                TensorData::new(std::mem::take(&mut tape.y), shape),
             )))
         }
         // The op keeps its own tape, so burn's checkpointing strategy changes nothing in it.
