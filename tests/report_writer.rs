@@ -102,6 +102,8 @@ fn synthetic_figures() -> Figures {
             t_s: (0..250).map(|i| i as f64 * 0.04).collect(),
             tip_um: (0..250).map(|i| [0.0, i as f64 * 0.3, -2.0]).collect(),
             roll_x_deg: (0..250).map(|i| i as f64 * 0.1).collect(),
+            tip_contacts: 0,
+            belly_contacts: 240,
         }),
     }
 }
@@ -265,6 +267,9 @@ fn markdown_has_the_tables_the_paper_values_and_the_findings() {
         "![Fig. 10: pipette trajectories](fig10_trajectories.svg)",
         "![Fig. 6: GMM means over the training data](fig6_gmm.svg)",
         "![Fig. 8: the LSTM alone driving the pipette](fig8_lstm_rollout.svg)",
+        "Over 10.0 s of driving the cell rolled +24.9° at most (10.0 s after the handover) and \
+         ended at +24.9°, with 0 tip-contact and 240 belly-contact steps; the training tests' Fig. 8 criterion (at \
+         least 20° of roll, no tip contact) is met.",
         "differs from the paper's (c < a < b)",
     ] {
         assert!(md.contains(needle), "report.md lacks `{needle}`:\n{md}");
@@ -323,6 +328,38 @@ fn never_overwrites() {
     std::fs::create_dir(&empty).unwrap();
     write_report(&empty, &bench(synthetic_tasks(5, 25.0), Figures::default())).unwrap();
     assert!(write_report(&empty, &bench(synthetic_tasks(5, 25.0), Figures::default())).is_err());
+}
+
+/// Fig. 8's caption says when the rollout misses the criterion: a tip contact, or too little roll.
+#[test]
+fn fig8_caption_reports_a_missed_criterion() {
+    let caption = |tip: usize, scale: f64| {
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("R");
+        let mut figures = synthetic_figures();
+        if let Some(r) = figures.lstm_rollout.as_mut() {
+            r.tip_contacts = tip;
+            r.roll_x_deg.iter_mut().for_each(|v| *v *= scale);
+        }
+        write_report(&out, &bench(synthetic_tasks(3, 25.0), figures)).unwrap();
+        let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+        md.lines()
+            .find(|l| l.starts_with("Fig. 8:"))
+            .unwrap()
+            .to_owned()
+    };
+    assert!(caption(0, 1.0).ends_with("is met."));
+    let tip = caption(3, 1.0);
+    assert!(
+        tip.contains("with 3 tip-contact") && tip.ends_with("is **not met**."),
+        "{tip}"
+    );
+    // −0.7 × 24.9° = −17.4°: the sign is kept, the size misses 20°.
+    let small = caption(0, -0.7);
+    assert!(
+        small.contains("rolled -17.4° at most") && small.ends_with("is **not met**."),
+        "{small}"
+    );
 }
 
 #[test]

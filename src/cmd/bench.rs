@@ -645,6 +645,8 @@ fn fig8_data(r: &microassist_training::rollout::Rollout) -> Rollout {
         t_s: driven.iter().map(|s| s.t_s - t0).collect(),
         tip_um: driven.iter().map(|s| s.pipette_rel_um).collect(),
         roll_x_deg: driven.iter().map(|s| s.roll_deg).collect(),
+        tip_contacts: r.tip_contacts,
+        belly_contacts: r.belly_contacts,
     }
 }
 

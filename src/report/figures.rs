@@ -3,6 +3,7 @@
 //! like Fig. 10 (as x–y, x–z and y–z projections), the GMM means over the training data like
 //! Fig. 6, and the LSTM-alone rollout of Fig. 8.
 
+use microassist_training::rollout::FIG8_MIN_ROLL_DEG;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
@@ -47,6 +48,10 @@ pub struct Rollout {
     pub tip_um: Vec<[f64; 3]>,
     /// The cell's roll about x since the start, degrees.
     pub roll_x_deg: Vec<f64>,
+    /// Driven steps with a tip contact.
+    pub tip_contacts: usize,
+    /// Driven steps with a belly contact.
+    pub belly_contacts: usize,
 }
 
 /// A drawn figure.
@@ -211,13 +216,40 @@ pub(crate) fn draw_all(data: &BenchData) -> Result<Vec<DrawnFigure>, ReportError
         out.push(DrawnFigure {
             file,
             title: "Fig. 8: the LSTM alone driving the pipette",
-            caption: "Fig. 8: pipette manipulation by the LSTM's real-time inference alone, from \
-                      an expert start at the cell top: tip position and the cell's roll about x."
-                .into(),
+            caption: rollout_caption(r),
             svg,
         });
     }
     Ok(out)
+}
+
+/// Fig. 8's caption, with what the rollout did: its largest |roll| and when, its final roll (a
+/// return stroke with the belly still on the cell rolls it back), its contacts, and
+/// whether it meets the training crate's behaviour test 3 (≥ 20° within the drive, no tip
+/// contact).
+fn rollout_caption(r: &Rollout) -> String {
+    // Validated non-empty and finite by the caller.
+    let (i, roll) = r
+        .roll_x_deg
+        .iter()
+        .enumerate()
+        .fold((0, 0.0f64), |(bi, b), (i, v)| {
+            if v.abs() > b.abs() { (i, *v) } else { (bi, b) }
+        });
+    let drive = r.t_s[r.t_s.len() - 1] - r.t_s[0];
+    let met = roll.abs() >= FIG8_MIN_ROLL_DEG && r.tip_contacts == 0;
+    format!(
+        "Fig. 8: pipette manipulation by the LSTM's real-time inference alone, from an expert \
+         start at the cell top: tip position and the cell's roll about x. Over {drive:.1} s of \
+         driving the cell rolled {roll:+.1}° at most ({:.1} s after the handover) and ended at \
+         {:+.1}°, with {} tip-contact and {} belly-contact steps; the training tests' Fig. 8 \
+         criterion (at least {FIG8_MIN_ROLL_DEG}° of roll, no tip contact) is {}.",
+        r.t_s[i] - r.t_s[0],
+        r.roll_x_deg[r.roll_x_deg.len() - 1],
+        r.tip_contacts,
+        r.belly_contacts,
+        if met { "met" } else { "**not met**" }
+    )
 }
 
 /// (lo, hi) of the values, padded by 5 % of the span (or ±1 when all are equal).

@@ -31,6 +31,10 @@ use crate::error::{Result, TrainingError};
 /// Driving time of the LSTM alone in behaviour 3, s (issue #5: "within 10 s").
 pub const FIG8_DRIVE_S: f64 = 10.0;
 
+/// Roll about x the LSTM alone must reach within [`FIG8_DRIVE_S`], without a tip contact, in
+/// behaviour 3, degrees (issue #5: "at least 20°").
+pub const FIG8_MIN_ROLL_DEG: f64 = 20.0;
+
 /// Seed of the Fig. 8 episode used by the test and the report (any seed works; this one is not
 /// in the default demonstration set `microassist demo --seed 1`, whose seeds are 1, 2, …).
 pub const FIG8_SEED: u64 = 77;

@@ -12,7 +12,8 @@ use microassist_training::lstm::{LstmConfig, LstmNet, export};
 use microassist_training::pipeline::{TrainConfig, TrainingReport, train_models};
 use microassist_training::record::{RecordOptions, record_expert_set};
 use microassist_training::rollout::{
-    FIG8_SEED, Rollout, RolloutOptions, lstm_alone_rollout, lstm_alone_rollout_with,
+    FIG8_MIN_ROLL_DEG, FIG8_SEED, Rollout, RolloutOptions, lstm_alone_rollout,
+    lstm_alone_rollout_with,
 };
 
 /// The default demonstration set of `microassist demo --seed 1`.
@@ -110,7 +111,7 @@ fn test2_zero_motion_in_gives_near_zero_step_out() {
 /// Behaviour 3's criterion: at least 20° of roll about x within the 10 s the LSTM drives, and no
 /// tip contact while it drives.
 fn fig8_holds(r: &Rollout) -> bool {
-    r.max_roll_deg >= 20.0 && r.tip_contacts == 0
+    r.max_roll_deg >= FIG8_MIN_ROLL_DEG && r.tip_contacts == 0
 }
 
 fn trace(r: &Rollout) {
