@@ -268,8 +268,8 @@ fn markdown_has_the_tables_the_paper_values_and_the_findings() {
         "![Fig. 6: GMM means over the training data](fig6_gmm.svg)",
         "![Fig. 8: the LSTM alone driving the pipette](fig8_lstm_rollout.svg)",
         "Over 10.0 s of driving the cell rolled +24.9° at most (10.0 s after the handover) and \
-         ended at +24.9°, with 0 tip-contact and 240 belly-contact steps; the training tests' Fig. 8 criterion (at \
-         least 20° of roll, no tip contact) is met.",
+         ended at +24.9°, with 0 tip-contact and 240 belly-contact steps; the training tests' \
+         Fig. 8 criterion (at least 20° of roll, no tip contact) is met.",
         "differs from the paper's (c < a < b)",
     ] {
         assert!(md.contains(needle), "report.md lacks `{needle}`:\n{md}");

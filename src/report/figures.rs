@@ -3,7 +3,7 @@
 //! like Fig. 10 (as x–y, x–z and y–z projections), the GMM means over the training data like
 //! Fig. 6, and the LSTM-alone rollout of Fig. 8.
 
-use microassist_training::rollout::FIG8_MIN_ROLL_DEG;
+use microassist_training::rollout::{FIG8_MIN_ROLL_DEG, fig8_criterion_met};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
@@ -225,8 +225,7 @@ pub(crate) fn draw_all(data: &BenchData) -> Result<Vec<DrawnFigure>, ReportError
 
 /// Fig. 8's caption, with what the rollout did: its largest |roll| and when, its final roll (a
 /// return stroke with the belly still on the cell rolls it back), its contacts, and
-/// whether it meets the training crate's behaviour test 3 (≥ 20° within the drive, no tip
-/// contact).
+/// whether it meets the training crate's behaviour 3 ([`fig8_criterion_met`]).
 fn rollout_caption(r: &Rollout) -> String {
     // Validated non-empty and finite by the caller.
     let (i, roll) = r
@@ -237,7 +236,7 @@ fn rollout_caption(r: &Rollout) -> String {
             if v.abs() > b.abs() { (i, *v) } else { (bi, b) }
         });
     let drive = r.t_s[r.t_s.len() - 1] - r.t_s[0];
-    let met = roll.abs() >= FIG8_MIN_ROLL_DEG && r.tip_contacts == 0;
+    let met = fig8_criterion_met(roll.abs(), r.tip_contacts);
     format!(
         "Fig. 8: pipette manipulation by the LSTM's real-time inference alone, from an expert \
          start at the cell top: tip position and the cell's roll about x. Over {drive:.1} s of \

@@ -35,6 +35,12 @@ pub const FIG8_DRIVE_S: f64 = 10.0;
 /// behaviour 3, degrees (issue #5: "at least 20°").
 pub const FIG8_MIN_ROLL_DEG: f64 = 20.0;
 
+/// Behaviour 3's criterion on a rollout's largest |roll| about x while the LSTM drove (degrees)
+/// and its driven steps with a tip contact: at least [`FIG8_MIN_ROLL_DEG`], no tip contact.
+pub fn fig8_criterion_met(max_abs_roll_deg: f64, tip_contacts: usize) -> bool {
+    max_abs_roll_deg >= FIG8_MIN_ROLL_DEG && tip_contacts == 0
+}
+
 /// Seed of the Fig. 8 episode used by the test and the report (any seed works; this one is not
 /// in the default demonstration set `microassist demo --seed 1`, whose seeds are 1, 2, …).
 pub const FIG8_SEED: u64 = 77;
@@ -104,6 +110,11 @@ impl Rollout {
     /// The driven steps.
     pub fn driven(&self) -> &[RolloutStep] {
         &self.steps[self.handover_step.min(self.steps.len())..]
+    }
+
+    /// Whether this rollout meets behaviour 3 ([`fig8_criterion_met`]).
+    pub fn meets_fig8(&self) -> bool {
+        fig8_criterion_met(self.max_roll_deg, self.tip_contacts)
     }
 }
 
@@ -232,4 +243,17 @@ pub fn lstm_alone_rollout_with(model: &LstmModel, opts: &RolloutOptions) -> Resu
         }
     }
     Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fig8_criterion_is_20_degrees_and_no_tip_contact() {
+        assert!(fig8_criterion_met(20.0, 0));
+        assert!(fig8_criterion_met(51.0, 0));
+        assert!(!fig8_criterion_met(19.99, 0));
+        assert!(!fig8_criterion_met(51.0, 1));
+    }
 }

@@ -12,8 +12,7 @@ use microassist_training::lstm::{LstmConfig, LstmNet, export};
 use microassist_training::pipeline::{TrainConfig, TrainingReport, train_models};
 use microassist_training::record::{RecordOptions, record_expert_set};
 use microassist_training::rollout::{
-    FIG8_MIN_ROLL_DEG, FIG8_SEED, Rollout, RolloutOptions, lstm_alone_rollout,
-    lstm_alone_rollout_with,
+    FIG8_SEED, Rollout, RolloutOptions, lstm_alone_rollout, lstm_alone_rollout_with,
 };
 
 /// The default demonstration set of `microassist demo --seed 1`.
@@ -108,12 +107,6 @@ fn test2_zero_motion_in_gives_near_zero_step_out() {
     );
 }
 
-/// Behaviour 3's criterion: at least 20° of roll about x within the 10 s the LSTM drives, and no
-/// tip contact while it drives.
-fn fig8_holds(r: &Rollout) -> bool {
-    r.max_roll_deg >= FIG8_MIN_ROLL_DEG && r.tip_contacts == 0
-}
-
 fn trace(r: &Rollout) {
     if std::env::var_os("FIG8_TRACE").is_some() {
         for (i, s) in r.steps.iter().enumerate().filter(|(i, _)| i % 5 == 0) {
@@ -153,7 +146,7 @@ fn test3_lstm_alone_rolls_the_cell_like_fig8() {
             "seed {seed}: tip contacts while the LSTM drove"
         );
         assert!(
-            fig8_holds(&r),
+            r.meets_fig8(),
             "seed {seed}: rolled {:.1}° in 10 s ({:.2} s after the handover)",
             r.max_roll_deg,
             r.max_roll_after_s
@@ -193,7 +186,7 @@ fn test3_fails_for_untrained_and_zero_models() {
         )
         .unwrap();
         assert!(
-            !fig8_holds(&r),
+            !r.meets_fig8(),
             "{name} model passes Fig. 8: {:.1}°, {} tip contacts",
             r.max_roll_deg,
             r.tip_contacts
