@@ -244,19 +244,26 @@ fn an_unassisted_episode_has_no_display_and_the_check_says_so() {
     );
 }
 
-#[test]
-fn several_tasks_live_under_their_own_prefixes() {
+/// A recording of a short (c) task under `tasks/c` and a (b) task under `tasks/b`, not saved yet;
+/// the (b) and (c) tasks as run.
+fn two_tasks() -> (Recording, (TaskSpec, TaskOutcome), (TaskSpec, TaskOutcome)) {
     let (spec_c, out_c) = short_task(Condition::C);
     let (spec_b, out_b) = short_task(Condition::B);
-    let dir = tempfile::tempdir().unwrap();
-    let path = dir.path().join("two.rrd");
     let mut rec = Recording::new("two tasks").unwrap();
     let p = AssistParams::default();
     rec.record_task("tasks/c", &spec_c, &out_c, &p).unwrap();
     rec.record_task("tasks/b", &spec_b, &out_b, &p).unwrap();
+    (rec, (spec_b, out_b), (spec_c, out_c))
+}
+
+#[test]
+fn several_tasks_live_under_their_own_prefixes() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("two.rrd");
+    let (mut rec, (spec_b, out_b), _) = two_tasks();
     // The same prefix twice is refused.
     assert!(matches!(
-        rec.record_task("tasks/b", &spec_b, &out_b, &p),
+        rec.record_task("tasks/b", &spec_b, &out_b, &AssistParams::default()),
         Err(RecordingError::BadTask { .. })
     ));
     rec.save(&path).unwrap();
@@ -267,6 +274,88 @@ fn several_tasks_live_under_their_own_prefixes() {
     assert!(entities.contains_key("/tasks/b/timeline/force_n"));
     assert!(!entities.contains_key("/tasks/b/timeline/alpha"));
     assert!(!entities.contains_key("/tasks/b/scene/ideal_points"));
+}
+
+/// The blueprint's 3D views: (space origin, camera eye, camera target), in the file's order.
+fn scene_views(path: &Path) -> Vec<(String, [f32; 3], [f32; 3])> {
+    use rerun::external::re_sdk_types::ComponentIdentifier;
+    use rerun::external::re_sdk_types::blueprint::components::ViewClass;
+    use rerun::external::re_sdk_types::components::Position3D;
+    let file = std::io::BufReader::new(std::fs::File::open(path).unwrap());
+    let mut origins: BTreeMap<String, String> = BTreeMap::new();
+    let mut eyes: BTreeMap<String, ([f32; 3], [f32; 3])> = BTreeMap::new();
+    let ident = |s: &'static str| ComponentIdentifier::from(s);
+    for msg in DecoderApp::decode_eager(file).unwrap() {
+        let LogMsg::ArrowMsg(store, arrow) = msg.unwrap() else {
+            continue;
+        };
+        if store.kind() != rerun::StoreKind::Blueprint {
+            continue;
+        }
+        let chunk = Chunk::from_arrow_msg(&arrow).unwrap();
+        let entity = chunk.entity_path().to_string();
+        if let Some(view) = entity.strip_suffix("/EyeControls3D") {
+            let first = |c: &'static str| -> [f32; 3] {
+                let p: Vec<Position3D> = chunk
+                    .iter_component::<Position3D>(ident(c))
+                    .flat_map(|b| b.to_vec())
+                    .collect();
+                assert_eq!(p.len(), 1, "{entity} {c}");
+                [p[0].x(), p[0].y(), p[0].z()]
+            };
+            let eye = first("EyeControls3D:position");
+            let target = first("EyeControls3D:look_target");
+            eyes.insert(view.to_string(), (eye, target));
+        } else if entity.starts_with("/view/") && !entity.ends_with("/ViewContents") {
+            let class: Vec<ViewClass> = chunk
+                .iter_component::<ViewClass>(ident("ViewBlueprint:class_identifier"))
+                .flat_map(|b| b.to_vec())
+                .collect();
+            if class.first().is_some_and(|c| c.0.as_str() == "3D") {
+                let origin: Vec<rerun::external::re_sdk_types::blueprint::components::ViewOrigin> =
+                    chunk
+                        .iter_component(ident("ViewBlueprint:space_origin"))
+                        .flat_map(|b| b.to_vec())
+                        .collect();
+                origins.insert(entity, origin[0].to_string());
+            }
+        }
+    }
+    origins
+        .into_iter()
+        .map(|(view, origin)| {
+            let (eye, target) = eyes.get(&view).copied().unwrap_or_else(|| {
+                panic!("3D view {view} ({origin}) has no camera");
+            });
+            (origin, eye, target)
+        })
+        .collect()
+}
+
+#[test]
+fn each_scene_view_is_framed_on_its_cell() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("two.rrd");
+    let (rec, (_, out_b), (spec_c, out_c)) = two_tasks();
+    rec.save(&path).unwrap();
+    let mut views = scene_views(&path);
+    views.sort_by(|a, b| a.0.cmp(&b.0));
+    let origins: Vec<&str> = views.iter().map(|v| v.0.as_str()).collect();
+    assert_eq!(origins, ["/tasks/b/scene", "/tasks/c/scene"]);
+    let r = spec_c.sim.radius_um() as f32;
+    for ((_, eye, target), out) in views.iter().zip([&out_b, &out_c]) {
+        // Looks at the cell's centre at the start, from a few radii away: the cell fills a good
+        // part of the view instead of the ~1 mm of pipette glass around it.
+        let c = out.scene[0].cell_centre_um;
+        let c = [c.x as f32, c.y as f32, c.z as f32];
+        assert_eq!(*target, c);
+        let dist = (0..3).map(|k| (eye[k] - c[k]).powi(2)).sum::<f32>().sqrt();
+        assert!(
+            (3.0 * r..10.0 * r).contains(&dist),
+            "{dist} µm for a {r} µm cell"
+        );
+        assert!(eye[2] - c[2] > 0.5 * dist, "from the objective's side (+Z)");
+    }
 }
 
 #[test]

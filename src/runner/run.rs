@@ -55,7 +55,7 @@ impl SharedRecording {
             task.initial_height_um,
             spec.seed,
         );
-        if rec.tasks().contains(&prefix) {
+        if rec.tasks().any(|t| t == prefix) {
             prefix = format!("{prefix}_task{}", task.index);
         }
         rec.record_task(&prefix, spec, outcome, params)?;

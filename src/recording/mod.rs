@@ -55,6 +55,10 @@ use rerun::external::re_log_encoding::{Encoder, EncodingOptions};
 use rerun::sink::MemorySinkStorage;
 use rerun::{RecordingStream, RecordingStreamBuilder, TimeColumn};
 
+mod layout;
+pub use layout::Camera;
+use layout::TaskView;
+
 /// The timeline every task is logged on: simulated seconds since the task's start.
 pub const TIMELINE: &str = "sim_time";
 
@@ -131,7 +135,7 @@ pub struct RecordedTask {
 pub struct Recording {
     rec: RecordingStream,
     storage: MemorySinkStorage,
-    tasks: Vec<String>,
+    tasks: Vec<TaskView>,
 }
 
 impl std::fmt::Debug for Recording {
@@ -264,8 +268,8 @@ impl Recording {
     }
 
     /// The prefixes of the tasks recorded so far.
-    pub fn tasks(&self) -> &[String] {
-        &self.tasks
+    pub fn tasks(&self) -> impl Iterator<Item = &str> {
+        self.tasks.iter().map(|t| t.prefix.as_str())
     }
 
     /// Logs one task under `prefix` (see the module docs for what). `outcome` must come from
@@ -301,7 +305,11 @@ impl Recording {
         timelines(rec, p, outcome)?;
         rec.reset_time();
 
-        self.tasks.push(prefix.to_string());
+        let start = &scene[0];
+        self.tasks.push(TaskView {
+            prefix: prefix.to_string(),
+            camera: Camera::on_cell(f32x3(&start.cell_centre_um), spec.sim.radius_um() as f32),
+        });
         Ok(RecordedTask {
             prefix: prefix.to_string(),
             ticks: scene.len(),
@@ -318,7 +326,7 @@ impl Recording {
             prefix: prefix.to_string(),
             reason,
         };
-        if self.tasks.iter().any(|p| p == prefix) {
+        if self.tasks.iter().any(|t| t.prefix == prefix) {
             return Err(bad("recorded twice under the same prefix".into()));
         }
         let scene = &outcome.scene;
@@ -348,14 +356,7 @@ impl Recording {
     /// timelines and events) to `path`, which must not exist; returns the bytes written. A file
     /// left half-written by an error is removed (it was created here).
     pub fn save(self, path: &Path) -> Result<u64, RecordingError> {
-        let blueprint = layout(&self.tasks);
-        blueprint.send(
-            &self.rec,
-            rerun::blueprint::BlueprintActivation {
-                make_active: true,
-                make_default: true,
-            },
-        )?;
+        layout::send(&self.rec, &self.tasks)?;
         let file = std::fs::OpenOptions::new()
             .write(true)
             .create_new(true)
@@ -421,46 +422,6 @@ fn class_name(c: ContactClass) -> &'static str {
         ContactClass::Tip => "tip",
         ContactClass::Belly => "belly",
     }
-}
-
-/// One tab per task (sorted by prefix): the 3D scene on the left, its timelines, events and
-/// description on the right.
-fn layout(tasks: &[String]) -> rerun::blueprint::Blueprint {
-    use rerun::blueprint::{
-        Blueprint, ContainerLike, Horizontal, Spatial3DView, Tabs, TextDocumentView, TextLogView,
-        TimeSeriesView, Vertical,
-    };
-    // Sorted, so that tasks recorded from parallel workers get the same tabs every run.
-    let mut tasks = tasks.to_vec();
-    tasks.sort();
-    let tabs: Vec<ContainerLike> = tasks
-        .iter()
-        .map(|p| {
-            let name = p.rsplit('/').next().unwrap_or(p).to_string();
-            Horizontal::new([
-                Spatial3DView::new(format!("{name}: scene"))
-                    .with_origin(format!("{p}/scene"))
-                    .into(),
-                Vertical::new([
-                    TimeSeriesView::new(format!("{name}: timelines"))
-                        .with_origin(format!("{p}/timeline"))
-                        .into(),
-                    TextLogView::new(format!("{name}: events"))
-                        .with_origin(format!("{p}/events"))
-                        .into(),
-                    TextDocumentView::new(format!("{name}: task"))
-                        .with_origin(format!("{p}/info"))
-                        .into(),
-                ])
-                .with_row_shares([0.55, 0.3, 0.15])
-                .into(),
-            ])
-            .with_column_shares([0.6, 0.4])
-            .with_name(name)
-            .into()
-        })
-        .collect();
-    Blueprint::new(Tabs::new(tabs))
 }
 
 fn info_document(spec: &TaskSpec, outcome: &TaskOutcome) -> rerun::TextDocument {
