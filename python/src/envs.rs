@@ -238,7 +238,7 @@ impl Rrd {
             spec.initial_height_um,
             spec.seed,
         );
-        if self.recording.tasks().contains(&prefix) {
+        if self.recording.tasks().any(|t| t == prefix) {
             prefix = format!("{prefix}_episode{}", self.recording.tasks().len());
         }
         self.recording

@@ -268,7 +268,7 @@ impl Recording {
     }
 
     /// The prefixes of the tasks recorded so far.
-    pub fn tasks(&self) -> impl Iterator<Item = &str> {
+    pub fn tasks(&self) -> impl ExactSizeIterator<Item = &str> {
         self.tasks.iter().map(|t| t.prefix.as_str())
     }
 

@@ -39,7 +39,7 @@ pub fn write_outputs(
     if let (Some(r), Some(rec)) = (&options.rrd, recording) {
         let t0 = Instant::now();
         let (rec, spent_s) = rec.into_inner()?;
-        let n = rec.tasks().count();
+        let n = rec.tasks().len();
         let bytes = rec.save(&r.path)?;
         written.push(WrittenFile {
             path: r.path.clone(),
