@@ -17,11 +17,11 @@ export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$HOME/.cache/microassist/target}"
 
 if ! compgen -G "/usr/share/vulkan/icd.d/lvp_icd*.json" >/dev/null; then
     echo "Mesa's Vulkan drivers are missing: installing mesa-vulkan-drivers"
-    if [[ "$(id -u)" -eq 0 ]]; then
-        apt-get install -y -q mesa-vulkan-drivers
-    else
-        sudo -n apt-get install -y -q mesa-vulkan-drivers
-    fi
+    apt=(apt-get)
+    if [[ "$(id -u)" -ne 0 ]]; then apt=(sudo -n apt-get); fi
+    # A fresh machine may have no package lists yet.
+    "${apt[@]}" install -y -q mesa-vulkan-drivers \
+        || { "${apt[@]}" update -q && "${apt[@]}" install -y -q mesa-vulkan-drivers; }
 fi
 
 venv="$(dirname "$CARGO_TARGET_DIR")/viewer-venv"
