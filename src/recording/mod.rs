@@ -56,8 +56,7 @@ use rerun::sink::MemorySinkStorage;
 use rerun::{RecordingStream, RecordingStreamBuilder, TimeColumn};
 
 mod layout;
-pub use layout::Camera;
-use layout::TaskView;
+use layout::{Camera, TaskView};
 
 /// The timeline every task is logged on: simulated seconds since the task's start.
 pub const TIMELINE: &str = "sim_time";
