@@ -32,9 +32,10 @@ pub struct Camera {
     pub eye_um: [f32; 3],
     /// The point it looks at (and orbits around in the viewer).
     pub target_um: [f32; 3],
-    /// Up on the screen.
-    pub up: [f32; 3],
 }
+
+/// Up on the screen: the microscope image's 12 o'clock (+Y).
+const EYE_UP: [f32; 3] = [0.0, 1.0, 0.0];
 
 /// Direction from the cell to the eye: mostly along +Z (the objective's side, as the microscope
 /// sees the dish), tilted right and up so that the dent and the needle's height read in 3D.
@@ -57,7 +58,6 @@ impl Camera {
                 centre_um[2] + d * z,
             ],
             target_um: centre_um,
-            up: [0.0, 1.0, 0.0],
         }
     }
 }
@@ -103,24 +103,11 @@ fn id(key: &str) -> Uuid {
     Uuid { bytes }
 }
 
-/// `8-4-4-4-12` lowercase hex, as the viewer parses the ids in blueprint paths.
-fn hyphenated(id: &Uuid) -> String {
-    let h: String = id.bytes.iter().map(|b| format!("{b:02x}")).collect();
-    format!(
-        "{}-{}-{}-{}-{}",
-        &h[0..8],
-        &h[8..12],
-        &h[12..16],
-        &h[16..20],
-        &h[20..32]
-    )
-}
-
 impl Node {
     fn path(&self) -> String {
         match self {
-            Node::Container { id, .. } => format!("container/{}", hyphenated(id)),
-            Node::View { id, .. } => format!("view/{}", hyphenated(id)),
+            Node::Container { id, .. } => format!("container/{id}"),
+            Node::View { id, .. } => format!("view/{id}"),
         }
     }
 
@@ -179,7 +166,7 @@ impl Node {
                         &EyeControls3D::new()
                             .with_position(c.eye_um)
                             .with_look_target(c.target_um)
-                            .with_eye_up(c.up),
+                            .with_eye_up(EYE_UP),
                     )?;
                 }
             }
@@ -298,9 +285,10 @@ mod tests {
 
     #[test]
     fn ids_are_stable_uuids() {
-        let a = hyphenated(&id("view tasks/c_A_150um_seed7/scene"));
-        assert_eq!(a, hyphenated(&id("view tasks/c_A_150um_seed7/scene")));
-        assert_ne!(a, hyphenated(&id("view tasks/c_A_150um_seed8/scene")));
+        // As the viewer parses the ids in blueprint paths: 8-4-4-4-12 lowercase hex.
+        let a = id("view tasks/c_A_150um_seed7/scene").to_string();
+        assert_eq!(a, id("view tasks/c_A_150um_seed7/scene").to_string());
+        assert_ne!(a, id("view tasks/c_A_150um_seed8/scene").to_string());
         let parts: Vec<usize> = a.split('-').map(str::len).collect();
         assert_eq!(parts, [8, 4, 4, 4, 12]);
         assert_eq!(&a[14..15], "8", "version 8");
