@@ -214,7 +214,7 @@ pub struct ExportSummary {
 /// v3.0 dataset (module docs). Every demonstration must have the same sample rate (the dataset's
 /// fps).
 pub fn export(demos: &[Demonstration], out: &Path) -> Result<ExportSummary, LeRobotError> {
-    if out.exists() && fs::read_dir(out).map_err(io(out))?.next().is_some() {
+    if crate::output::is_occupied(out).map_err(io(out))? {
         return Err(LeRobotError::NotEmpty(out.to_owned()));
     }
     let Some(first) = demos.first() else {

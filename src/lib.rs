@@ -11,6 +11,7 @@
 //! - [`lerobot`]: demonstrations as a LeRobot v3.0 dataset and back (`export`/`import`).
 //! - [`recording`]: rerun recordings (`.rrd`) of tasks — the 3D scene, the assistance display,
 //!   timelines of α, ‖d‖, ‖F‖ and contact events (`--rrd FILE` on `episode` and `bench`).
+//! - [`output`]: the rule every output folder follows (refused when it exists and is not empty).
 //! - [`scale`]: a benchmark in shards (`bench --shard i/N`) that merge (`merge`) into exactly
 //!   the whole run's report, for Slurm arrays and Ray (`scale/`).
 //!
@@ -27,6 +28,7 @@
 //! ```
 
 pub mod lerobot;
+pub mod output;
 pub mod recording;
 pub mod report;
 pub mod runner;

@@ -319,17 +319,12 @@ fn prepare_output(out: &Path) -> Result<(), ReportError> {
         path: out.to_path_buf(),
         source,
     };
-    if out.exists() {
-        let mut entries = std::fs::read_dir(out).map_err(io)?;
-        if entries.next().is_some() {
-            return Err(ReportError::OutputExists {
-                path: out.to_path_buf(),
-            });
-        }
-    } else {
-        std::fs::create_dir_all(out).map_err(io)?;
+    if crate::output::is_occupied(out).map_err(io)? {
+        return Err(ReportError::OutputExists {
+            path: out.to_path_buf(),
+        });
     }
-    Ok(())
+    std::fs::create_dir_all(out).map_err(io)
 }
 
 fn create_new(path: &Path) -> Result<File, ReportError> {

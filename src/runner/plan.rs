@@ -157,14 +157,8 @@ pub fn task_spec(task: &PlannedTask, operator: OperatorProfile, device: DeviceKi
 
 /// Refuses an output folder that exists and is not empty (the report writer checks again).
 pub fn refuse_non_empty(out: &Path) -> Result<(), RunError> {
-    if out.exists() {
-        let mut entries = std::fs::read_dir(out).map_err(|e| RunError::io(out, e))?;
-        if entries.next().is_some() {
-            return Err(RunError::Refused(format!(
-                "output folder {} exists and is not empty; nothing is overwritten, choose another",
-                out.display()
-            )));
-        }
+    if crate::output::is_occupied(out).map_err(|e| RunError::io(out, e))? {
+        return Err(RunError::Refused(crate::output::refusal(out)));
     }
     Ok(())
 }

@@ -54,20 +54,12 @@ pub struct LoadedPart {
 
 /// Refuses an output folder that exists and is not empty.
 pub fn refuse_existing_output(out: &Path) -> Result<(), MergeError> {
-    if out.exists() {
-        let non_empty = std::fs::read_dir(out)
-            .map_err(|source| MergeError::Io {
-                path: out.to_path_buf(),
-                source,
-            })?
-            .next()
-            .is_some();
-        if non_empty {
-            return Err(MergeError::Refused(format!(
-                "output folder {} exists and is not empty; nothing is overwritten, choose another",
-                out.display()
-            )));
-        }
+    let occupied = crate::output::is_occupied(out).map_err(|source| MergeError::Io {
+        path: out.to_path_buf(),
+        source,
+    })?;
+    if occupied {
+        return Err(MergeError::Refused(crate::output::refusal(out)));
     }
     Ok(())
 }

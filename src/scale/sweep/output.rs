@@ -547,11 +547,8 @@ pub fn write_sweep(
             "what dominates the paper's parameters",
         ),
     ];
-    if out.exists() && std::fs::read_dir(out)?.next().is_some() {
-        return Err(std::io::Error::other(format!(
-            "output folder {} exists and is not empty; nothing is overwritten, choose another",
-            out.display()
-        )));
+    if crate::output::is_occupied(out)? {
+        return Err(std::io::Error::other(crate::output::refusal(out)));
     }
     std::fs::create_dir_all(out)?;
     let mut written = Vec::new();
