@@ -59,11 +59,6 @@ impl AssistRules {
         &self.params
     }
 
-    /// Whether the rules draw a GMM's ideal points.
-    pub fn has_gmm(&self) -> bool {
-        self.gmm.is_some()
-    }
-
     /// Start of assistance (t = 0).
     pub fn reset(&mut self, first: &ControllerInput) {
         if let Some(g) = self.gmm.as_mut() {
@@ -115,17 +110,13 @@ impl AssistRules {
             return ControllerOutput::idle(input.pipette_um, Faults::NON_FINITE_INPUT);
         }
         let f_max = self.params.f_max_n;
-        let n = force_n.norm();
-        let f = if n > f_max {
-            force_n * (f_max / n)
-        } else {
-            *force_n
-        };
-        let a = f * (self.params.d3_um / f_max);
-        ControllerOutput {
-            force_n: f,
-            ..self.apply(input, &a)
+        let f = equations::clamp_norm(*force_n, f_max);
+        let out = self.apply(input, &(f * (self.params.d3_um / f_max)));
+        if !out.faults.is_empty() {
+            // A faulty input: the idle output, no force.
+            return out;
         }
+        ControllerOutput { force_n: f, ..out }
     }
 }
 
@@ -235,5 +226,13 @@ mod tests {
         let o = rules.apply_force(&input, &Vec3::new(3.0, 0.0, 0.0));
         assert_eq!(o.force_n, Vec3::new(0.8, 0.0, 0.0));
         assert_eq!(o.assistance_um, Vec3::new(10.0, 0.0, 0.0));
+        // A force beside a non-finite input is no force.
+        let bad = ControllerInput {
+            pipette_um: Vec3::new(f64::NAN, 0.0, 0.0),
+            ..input
+        };
+        let o = rules.apply_force(&bad, &Vec3::new(0.5, 0.0, 0.0));
+        assert_eq!(o.force_n, Vec3::zeros());
+        assert!(!o.faults.is_empty());
     }
 }

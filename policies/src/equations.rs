@@ -119,8 +119,9 @@ pub fn force(a_um: &Vec3, p: &AssistParams) -> Vec3 {
     clamp_norm(f, p.f_max_n)
 }
 
-/// Scales `f` so that its (plain) `norm()` is at most `max` — guards the last ulp of eq. 6.
-fn clamp_norm(mut f: Vec3, max: f64) -> Vec3 {
+/// Scales `f` so that its (plain) `norm()` is at most `max` — guards the last ulp of eq. 6 (and
+/// of any force clamped to `f_max`). `f` must be finite.
+pub fn clamp_norm(mut f: Vec3, max: f64) -> Vec3 {
     let n = f.norm();
     if n > max {
         f *= max / n;
