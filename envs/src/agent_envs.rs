@@ -465,8 +465,8 @@ impl OperatorRun {
             self.episode.push_output(out);
         }
         self.action = AssistAction::from_output(&out);
-        let ideal = c.ideal_points_um().to_vec();
-        self.episode.set_display(&self.action, &ideal, out.nearest);
+        self.episode
+            .set_display(&self.action, c.ideal_points_um(), out.nearest);
     }
 
     fn observation(&self) -> OperatorObs {

@@ -104,37 +104,39 @@ impl Condition {
         models: Option<&ModelSet>,
         params: &AssistParams,
     ) -> Result<Option<Box<dyn Controller>>, EnvError> {
-        if self == Self::A {
-            return Ok(None);
-        }
-        if self == Self::External {
-            let factory = EXTERNAL
-                .read()
-                .unwrap_or_else(PoisonError::into_inner)
-                .clone()
-                .ok_or_else(|| {
-                    crate::error::invalid(
-                        "<condition>",
-                        "condition",
-                        "condition external needs a policy from the caller \
-                         (microassist.bench in Python)",
-                    )
-                })?;
-            return factory(models, params).map(Some);
-        }
-        let m = models.ok_or_else(|| {
-            crate::error::invalid(
-                "<command line>",
-                "models",
-                format!("condition {self} needs --models DIR"),
-            )
-        })?;
+        let needs = || {
+            models.ok_or_else(|| {
+                crate::error::invalid(
+                    "<command line>",
+                    "models",
+                    format!("condition {self} needs --models DIR"),
+                )
+            })
+        };
         let p = params.clone();
         Ok(Some(match self {
-            Self::A | Self::External => return Ok(None),
-            Self::B => Box::new(LstmAbsolute::new(m.lstm_absolute.clone(), p)?),
-            Self::C => Box::new(GmmLstm::new(m.gmm.clone(), m.lstm.clone(), p)?),
-            Self::GmmOnly => Box::new(GmmOnly::new(m.gmm.clone(), p)?),
+            Self::A => return Ok(None),
+            Self::External => {
+                let factory = EXTERNAL
+                    .read()
+                    .unwrap_or_else(PoisonError::into_inner)
+                    .clone()
+                    .ok_or_else(|| {
+                        crate::error::invalid(
+                            "<condition>",
+                            "condition",
+                            "condition external needs a policy from the caller \
+                             (microassist.bench in Python)",
+                        )
+                    })?;
+                factory(models, params)?
+            }
+            Self::B => Box::new(LstmAbsolute::new(needs()?.lstm_absolute.clone(), p)?),
+            Self::C => {
+                let m = needs()?;
+                Box::new(GmmLstm::new(m.gmm.clone(), m.lstm.clone(), p)?)
+            }
+            Self::GmmOnly => Box::new(GmmOnly::new(needs()?.gmm.clone(), p)?),
         }))
     }
 }

@@ -194,17 +194,7 @@ impl Episode {
         let (operator, hand) = if with_operator {
             let op =
                 ScriptedOperator::new(spec.operator.clone(), rng_for(spec.seed, stream::OPERATOR));
-            let hand = match spec.device {
-                DeviceKind::Joystick => {
-                    Hand::Joystick(Joystick::new(spec.env.joystick.clone(), tip))
-                }
-                DeviceKind::Haptic => Hand::Haptic(HapticStylus::new(
-                    spec.env.haptic.clone(),
-                    op.traits().hand.impedance(),
-                    tip,
-                )),
-            };
-            (Some(op), Some(hand))
+            (Some(op), Some(hand_for(spec, tip)))
         } else {
             (None, None)
         };
@@ -371,21 +361,7 @@ impl Episode {
     /// against); no scripted operator, attempts are contact episodes.
     pub(crate) fn new_agent_operated(spec: &TaskSpec) -> Result<Self, EnvError> {
         let mut ep = Self::new(spec, false)?;
-        let tip = ep.start_tip;
-        ep.hand = Some(match spec.device {
-            DeviceKind::Joystick => Hand::Joystick(Joystick::new(spec.env.joystick.clone(), tip)),
-            DeviceKind::Haptic => {
-                let person = ScriptedOperator::new(
-                    spec.operator.clone(),
-                    rng_for(spec.seed, stream::OPERATOR),
-                );
-                Hand::Haptic(HapticStylus::new(
-                    spec.env.haptic.clone(),
-                    person.traits().hand.impedance(),
-                    tip,
-                ))
-            }
-        });
+        ep.hand = Some(hand_for(spec, ep.start_tip));
         Ok(ep)
     }
 
@@ -520,7 +496,6 @@ impl Episode {
         let metrics = self.metrics_now();
         let reversals = self.operator.as_ref().map_or(0, |o| o.side_reversals());
         let attempts = self.attempts.finish();
-        let _ = self.start_tip;
         let _ = self.direct_target;
         TaskOutcome {
             metrics,
@@ -589,4 +564,17 @@ pub fn run_task(
     let mut out = ep.finish();
     out.ideal_points_um = ideal;
     Ok(out)
+}
+
+/// `spec`'s device at `tip` with the hand of `spec`'s operator profile on it (the stylus yields
+/// with the profile's arm impedance).
+fn hand_for(spec: &TaskSpec, tip: Vec3) -> Hand {
+    match spec.device {
+        DeviceKind::Joystick => Hand::Joystick(Joystick::new(spec.env.joystick.clone(), tip)),
+        DeviceKind::Haptic => Hand::Haptic(HapticStylus::new(
+            spec.env.haptic.clone(),
+            spec.operator.traits().hand.impedance(),
+            tip,
+        )),
+    }
 }
