@@ -164,7 +164,9 @@ pub const DEFORMATION_DAMPING_PER_S: f64 = 5.0;
 /// rapier's solver substeps per rapier step (`num_solver_iterations`; see the module docs).
 pub const RAPIER_SUBSTEPS: usize = 1;
 /// The mesh rests (rapier is not stepped) while the needle is farther than this from the
-/// undeformed sphere, beyond its travel in one rapier step, µm.
+/// undeformed sphere, beyond its travel in one rapier step, µm. The touch gate reaches the skin
+/// (0.67 µm) plus [`TOUCH_MARGIN_UM`] outside the sphere, and a facet sits up to ≈ 1 µm inside
+/// it, so a needle within ≈ 2.7 µm can touch the mesh: 5 µm wakes rapier with about twice that.
 pub const REST_MARGIN_UM: f64 = 5.0;
 /// The mesh counts as undented when every particle is within this of its rest position, µm.
 pub const REST_TOLERANCE_UM: f64 = 0.05;
@@ -588,9 +590,9 @@ impl SoftCell {
     }
 
     /// One physics step of length `dt`: the needle tip moves from `tip0` to `tip1` and the holding
-    /// pipette mouth to `hold1`. rapier first presses the mesh with the needle at `tip1` (seen from
-    /// the cell frame at the start of the step), then the rigid motion is solved with the contact
-    /// measured on that mesh. Returns the contact after the step.
+    /// pipette mouth to `hold1`. A step that starts a group of `mesh_every` first steps the mesh
+    /// with rapier (`step_mesh`); every step then measures the contact on the mesh as it
+    /// is and solves the rigid motion with it. Returns the contact after the step.
     pub(crate) fn step(
         &mut self,
         tip0: &Vec3,
@@ -625,8 +627,13 @@ impl SoftCell {
             tip1,
             dt,
         );
-        self.particle_forces.clear();
-        if let Some(p) = &patch {
+        // The friction the next rapier step applies to the mesh: this substep's, the group's
+        // last (only the step that ends a group of `mesh_every` fills it; the others' would be
+        // overwritten unread).
+        if self.phase == 0 {
+            self.particle_forces.clear();
+        }
+        if let Some(p) = patch.as_ref().filter(|_| self.phase == 0) {
             // The friction on the cell; its share on each touching particle (cell frame).
             let f_body = self.orientation.inverse() * u.friction_un;
             let share = 1.0 / p.touches.len() as f64;
