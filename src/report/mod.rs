@@ -167,6 +167,17 @@ pub struct Provenance {
     pub model_sets: Vec<ModelSetProvenance>,
 }
 
+impl Provenance {
+    /// [`Provenance::models_sha256`] for `model_sets`: the first set's hashes (none without a
+    /// set).
+    pub fn first_set_hashes(model_sets: &[ModelSetProvenance]) -> BTreeMap<String, String> {
+        model_sets
+            .first()
+            .map(|m| m.models_sha256.clone())
+            .unwrap_or_default()
+    }
+}
+
 /// One model set in [`Provenance::model_sets`].
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct ModelSetProvenance {

@@ -73,10 +73,7 @@ pub fn collect(
             scenario_sha256: scenario.sha256(),
             oocyte_model: scenario.spec.cell.model,
             version: env!("CARGO_PKG_VERSION").to_string(),
-            models_sha256: model_sets
-                .first()
-                .map(|m| m.models_sha256.clone())
-                .unwrap_or_default(),
+            models_sha256: Provenance::first_set_hashes(&model_sets),
             model_sets,
         },
         // Fig. 6 needs the training data (only when the models are trained here); report.md

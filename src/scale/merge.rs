@@ -487,11 +487,7 @@ pub fn merge_bench(parts: &[LoadedPart], out: &Path) -> Result<Vec<WrittenFile>,
             scenario_sha256: p0.scenario_sha256.clone(),
             oocyte_model: scenario.spec.cell.model,
             version: p0.microassist_version.clone(),
-            models_sha256: p0
-                .models
-                .first()
-                .map(|m| m.models_sha256.clone())
-                .unwrap_or_default(),
+            models_sha256: Provenance::first_set_hashes(&p0.models),
             model_sets: p0.models.clone(),
         },
         figures: Figures {

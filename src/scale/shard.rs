@@ -14,7 +14,7 @@ use super::part::{
     PartTrajectory, write_part_dir,
 };
 use super::{Shard, build_sha256, task_key};
-use crate::report::{Timing, write_tasks_csv};
+use crate::report::{ModelSetProvenance, Timing, write_tasks_csv};
 use crate::runner::plan::{self, Plan};
 use crate::runner::run::{self, FigureRuns};
 use crate::runner::{
@@ -55,24 +55,18 @@ pub fn owns_figures(full: &Plan, shard: Shard) -> bool {
     }
 }
 
-/// The provenance of a part run with `models`.
-pub fn provenance(
-    scenario: &Scenario,
-    models: &[LoadedModels],
-) -> Result<PartProvenance, RunError> {
-    Ok(PartProvenance {
+/// The provenance of a part run against the model sets `models`.
+pub fn provenance(scenario: &Scenario, models: Vec<ModelSetProvenance>) -> PartProvenance {
+    PartProvenance {
         microassist_version: env!("CARGO_PKG_VERSION").to_string(),
         build_sha256: build_sha256().to_string(),
         scenario: scenario.spec.name.clone(),
         scenario_file: scenario.origin().to_string(),
         scenario_sha256: scenario.sha256(),
         scenario_source: scenario.source_text().to_string(),
-        models: models
-            .iter()
-            .map(LoadedModels::provenance)
-            .collect::<Result<_, _>>()?,
+        models,
         oocyte_model: scenario.spec.cell.model,
-    })
+    }
 }
 
 fn part_error(e: PartError) -> RunError {
@@ -215,7 +209,8 @@ pub fn run_shard(
         format: PART_FORMAT.to_string(),
         format_version: PART_VERSION,
         shard,
-        provenance: provenance(scenario, &models)?,
+        // The sets as collect hashed them (hashing every model file once).
+        provenance: provenance(scenario, data.provenance.model_sets.clone()),
         timing: timing.clone(),
         body: PartBody::Bench(body),
     };

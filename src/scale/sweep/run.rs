@@ -101,7 +101,13 @@ pub fn run_sweep(
             format: PART_FORMAT.to_string(),
             format_version: PART_VERSION,
             shard,
-            provenance: provenance(&sweep.scenario, &models)?,
+            provenance: provenance(
+                &sweep.scenario,
+                models
+                    .iter()
+                    .map(crate::runner::LoadedModels::provenance)
+                    .collect::<Result<_, _>>()?,
+            ),
             timing: Timing {
                 episodes: runs,
                 wall_s: start.elapsed().as_secs_f64(),
