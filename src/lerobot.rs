@@ -17,7 +17,7 @@
 //! `observation.state` float64 (9) = P_c^top, P_i, P_h in µm (the demo CSV's columns);
 //! `action` float64 (3) = the next sample's P_i in µm (the pipette target the operator moved
 //! to; the last sample repeats its own); `observation.contact` int64 (−1 unknown, 0 none,
-//! 1 belly, 2 tip); `observation.phase` string (empty: unknown); `observation.t_s` float64, the
+//! 1 belly, 2 tip); `observation.phase` string (null: unknown); `observation.t_s` float64, the
 //! sample's exact time (s; LeRobot's own `timestamp` is float32); and LeRobot's `timestamp`,
 //! `frame_index`, `episode_index`, `index`, `task_index`. Importing reads these back into the
 //! demo schema unchanged: a round trip gives the same CSV and JSON.
@@ -255,20 +255,21 @@ pub fn export(demos: &[Demonstration], out: &Path) -> Result<ExportSummary, LeRo
             index.push(index.len() as i64);
         }
     }
+    let contacts: Vec<f64> = contact.iter().map(|&c| c as f64).collect();
+    let stats_json = json!({
+        "observation.state": stats(&state, 9),
+        "action": stats(&action, 3),
+        "observation.contact": stats(&contacts, 1),
+        "observation.t_s": stats(&t_s, 1),
+    });
     let data_path = out.join(DATA_FILE);
     let fmt = |e: String| format(&data_path)(e);
     let columns: Vec<(&str, ArrayRef)> = vec![
-        (
-            "observation.state",
-            fixed_list(state.clone(), 9).map_err(fmt)?,
-        ),
-        ("action", fixed_list(action.clone(), 3).map_err(fmt)?),
-        (
-            "observation.contact",
-            Arc::new(Int64Array::from(contact.clone())),
-        ),
+        ("observation.state", fixed_list(state, 9).map_err(fmt)?),
+        ("action", fixed_list(action, 3).map_err(fmt)?),
+        ("observation.contact", Arc::new(Int64Array::from(contact))),
         ("observation.phase", Arc::new(StringArray::from(phase))),
-        ("observation.t_s", Arc::new(Float64Array::from(t_s.clone()))),
+        ("observation.t_s", Arc::new(Float64Array::from(t_s))),
         ("timestamp", Arc::new(Float32Array::from(timestamp))),
         ("frame_index", Arc::new(Int64Array::from(frame_index))),
         ("episode_index", Arc::new(Int64Array::from(episode_index))),
@@ -280,16 +281,7 @@ pub fn export(demos: &[Demonstration], out: &Path) -> Result<ExportSummary, LeRo
     write_episodes(out, demos)?;
     write_tasks(out)?;
     let meta = out.join("meta");
-    let contacts: Vec<f64> = contact.iter().map(|&c| c as f64).collect();
-    write_json(
-        &meta.join("stats.json"),
-        &json!({
-            "observation.state": stats(&state, 9),
-            "action": stats(&action, 3),
-            "observation.contact": stats(&contacts, 1),
-            "observation.t_s": stats(&t_s, 1),
-        }),
-    )?;
+    write_json(&meta.join("stats.json"), &stats_json)?;
     write_json(
         &meta.join("info.json"),
         &json!({
@@ -474,13 +466,14 @@ pub fn import(ds: &Path) -> Result<Vec<Demonstration>, LeRobotError> {
     let data_path = ds.join(DATA_FILE);
     let mut rows = read_rows(&data_path)?;
     rows.sort_by_key(|r| (r.0, r.1));
+    // Every episode's samples in frame order, moved out of the rows in one pass.
+    let mut by_episode: BTreeMap<i64, Vec<DemoSample>> = BTreeMap::new();
+    for (e, _, sample) in rows {
+        by_episode.entry(e).or_default().push(sample);
+    }
     let mut demos = Vec::with_capacity(episodes.len());
     for (e, (name, sidecar, from, to)) in episodes {
-        let samples: Vec<DemoSample> = rows
-            .iter()
-            .filter(|r| r.0 == e)
-            .map(|r| r.2.clone())
-            .collect();
+        let samples = by_episode.remove(&e).unwrap_or_default();
         if samples.len() as i64 != to - from {
             return Err(invalid(
                 &data_path,
@@ -540,19 +533,18 @@ fn read_info(ds: &Path) -> Result<f64, LeRobotError> {
 
 /// The episodes file: every episode's metadata by index, its rate checked against `fps`.
 fn read_episodes(ep_path: &Path, fps: f64) -> Result<BTreeMap<i64, EpisodeMeta>, LeRobotError> {
-    let ep_path = ep_path.to_path_buf();
     let mut episodes = BTreeMap::new();
-    for b in read_parquet(&ep_path)? {
-        let idx: &Int64Array = column(&ep_path, &b, "episode_index")?;
-        let from: &Int64Array = column(&ep_path, &b, "dataset_from_index")?;
-        let to: &Int64Array = column(&ep_path, &b, "dataset_to_index")?;
-        let name: &StringArray = column(&ep_path, &b, "microassist.name")?;
-        let operator: &StringArray = column(&ep_path, &b, "microassist.operator")?;
-        let device: &StringArray = column(&ep_path, &b, "microassist.device")?;
-        let provenance: &StringArray = column(&ep_path, &b, "microassist.provenance")?;
-        let seed: &UInt64Array = column(&ep_path, &b, "microassist.seed")?;
-        let diameter: &Float64Array = column(&ep_path, &b, "microassist.cell_diameter_um")?;
-        let rate: &Float64Array = column(&ep_path, &b, "microassist.rate_hz")?;
+    for b in read_parquet(ep_path)? {
+        let idx: &Int64Array = column(ep_path, &b, "episode_index")?;
+        let from: &Int64Array = column(ep_path, &b, "dataset_from_index")?;
+        let to: &Int64Array = column(ep_path, &b, "dataset_to_index")?;
+        let name: &StringArray = column(ep_path, &b, "microassist.name")?;
+        let operator: &StringArray = column(ep_path, &b, "microassist.operator")?;
+        let device: &StringArray = column(ep_path, &b, "microassist.device")?;
+        let provenance: &StringArray = column(ep_path, &b, "microassist.provenance")?;
+        let seed: &UInt64Array = column(ep_path, &b, "microassist.seed")?;
+        let diameter: &Float64Array = column(ep_path, &b, "microassist.cell_diameter_um")?;
+        let rate: &Float64Array = column(ep_path, &b, "microassist.rate_hz")?;
         for i in 0..b.num_rows() {
             let sidecar = DemoSidecar {
                 schema_version: SCHEMA_VERSION,
@@ -566,7 +558,7 @@ fn read_episodes(ep_path: &Path, fps: f64) -> Result<BTreeMap<i64, EpisodeMeta>,
             };
             if (sidecar.rate_hz - fps).abs() > 1e-9 {
                 return Err(invalid(
-                    &ep_path,
+                    ep_path,
                     "microassist.rate_hz",
                     format!(
                         "episode {} at {} Hz, info.json says {fps}",
@@ -591,21 +583,20 @@ fn read_episodes(ep_path: &Path, fps: f64) -> Result<BTreeMap<i64, EpisodeMeta>,
 
 /// The data file: every row as (episode, frame, sample).
 fn read_rows(data_path: &Path) -> Result<Vec<(i64, i64, DemoSample)>, LeRobotError> {
-    let data_path = data_path.to_path_buf();
     let mut rows: Vec<(i64, i64, DemoSample)> = Vec::new();
-    for b in read_parquet(&data_path)? {
-        let state = vectors(&data_path, &b, "observation.state", 9)?;
-        let ep: &Int64Array = column(&data_path, &b, "episode_index")?;
-        let frame: &Int64Array = column(&data_path, &b, "frame_index")?;
-        let t: &Float64Array = column(&data_path, &b, "observation.t_s")?;
-        let contact: &Int64Array = column(&data_path, &b, "observation.contact")?;
-        let phase: &StringArray = column(&data_path, &b, "observation.phase")?;
+    for b in read_parquet(data_path)? {
+        let state = vectors(data_path, &b, "observation.state", 9)?;
+        let ep: &Int64Array = column(data_path, &b, "episode_index")?;
+        let frame: &Int64Array = column(data_path, &b, "frame_index")?;
+        let t: &Float64Array = column(data_path, &b, "observation.t_s")?;
+        let contact: &Int64Array = column(data_path, &b, "observation.contact")?;
+        let phase: &StringArray = column(data_path, &b, "observation.phase")?;
         for i in 0..b.num_rows() {
             let s = &state[9 * i..9 * i + 9];
             let v = |k: usize| Vec3::new(s[k], s[k + 1], s[k + 2]);
             let c = contact_of(contact.value(i)).ok_or_else(|| {
                 invalid(
-                    &data_path,
+                    data_path,
                     "observation.contact",
                     format!("row {i}: {} is not -1, 0, 1 or 2", contact.value(i)),
                 )
