@@ -59,13 +59,14 @@ from gymnasium import spaces
 from . import _native
 from .render import top_view
 
-#: Positions lie within ± this of the cell's start centre, µm (the Rust envs' workspace plus
-#: a margin).
-POSITION_BOUND_UM = 5000.0
+#: Half-width of the Rust envs' workspace, µm: the bound of an `A(t)` action.
+WORKSPACE_HALF_UM = float(_native.WORKSPACE_HALF_UM)
+#: Positions lie within ± this of the cell's start centre, µm (the workspace plus a 2 mm margin).
+POSITION_BOUND_UM = WORKSPACE_HALF_UM + 2000.0
 #: The Phantom Premium 1.5 HF's workspace, mm (half of it each way from the stylus start).
-HAPTIC_WORKSPACE_MM = (381.0, 267.0, 191.0)
+HAPTIC_WORKSPACE_MM = tuple(_native.HAPTIC_WORKSPACE_MM)
 #: The device's continuous force, N (what the hand can be pushed with at most).
-DEVICE_FORCE_N = 6.2
+DEVICE_FORCE_N = float(_native.DEVICE_CONTINUOUS_FORCE_N)
 
 
 def _box(shape, bound):
@@ -156,7 +157,7 @@ class AssistEnv(_Base):
             f = self._native.f_max_n
             self.action_space = _box((3,), f)
         else:
-            self.action_space = _box((3,), 3000.0)
+            self.action_space = _box((3,), WORKSPACE_HALF_UM)
 
 
 

@@ -9,7 +9,13 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from . import _native
-from .envs import _box, _seed, assist_arguments, assist_observation_space
+from .envs import (
+    WORKSPACE_HALF_UM,
+    _box,
+    _seed,
+    assist_arguments,
+    assist_observation_space,
+)
 
 
 class AssistVectorEnv(VectorEnv):
@@ -33,12 +39,11 @@ class AssistVectorEnv(VectorEnv):
             operator, condition, models, operators, device, initial_height_um, time_limit_s, action
         )
         self._native = _native.VecAssistEnv(int(num_envs), **kwargs)
-        probe = _native.AssistEnv(**kwargs)
         self.num_envs = int(num_envs)
         self.single_observation_space = assist_observation_space(
-            probe.ideal_point_count, probe.time_limit_s
+            self._native.ideal_point_count, self._native.time_limit_s
         )
-        bound = probe.f_max_n if action == "force" else 3000.0
+        bound = self._native.f_max_n if action == "force" else WORKSPACE_HALF_UM
         self.single_action_space = _box((3,), bound)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)

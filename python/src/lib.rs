@@ -21,5 +21,15 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(convert::write_synthetic_models, m)?)?;
     m.add_function(wrap_pyfunction!(convert::operator_names, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    // The Rust side's bounds, so that the Python spaces cannot drift from them.
+    m.add(
+        "WORKSPACE_HALF_UM",
+        microassist_envs::gym_envs::WORKSPACE_HALF_UM,
+    )?;
+    {
+        use microassist_envs::devices::phantom_premium_15hf as device;
+        m.add("HAPTIC_WORKSPACE_MM", device::WORKSPACE_MM)?;
+        m.add("DEVICE_CONTINUOUS_FORCE_N", device::CONTINUOUS_FORCE_N)?;
+    }
     Ok(())
 }

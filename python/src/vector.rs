@@ -139,6 +139,28 @@ impl VecAssistEnv {
         inner(&mut self.envs).len()
     }
 
+    /// Number of ideal points in each observation (0: no `ideal_points_um` key).
+    #[getter]
+    fn ideal_point_count(&self) -> usize {
+        self.ideal
+    }
+
+    /// The time limit, s (the same for every env).
+    #[getter]
+    fn time_limit_s(&mut self) -> f64 {
+        inner(&mut self.envs)
+            .first()
+            .map_or(0.0, |e| e.spec().time_limit_s)
+    }
+
+    /// The assistance parameters' f_max, N (the force action's bound; the same for every env).
+    #[getter]
+    fn f_max_n(&mut self) -> f64 {
+        inner(&mut self.envs)
+            .first()
+            .map_or(0.0, |e| e.params().f_max_n)
+    }
+
     /// `(obs, infos)`; env i gets seed `seed + i` (`None`: each continues its own sequence).
     #[pyo3(signature = (seed=None))]
     fn reset<'py>(&mut self, py: Python<'py>, seed: Option<u64>) -> PyResult<Bound<'py, PyTuple>> {
