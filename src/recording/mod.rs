@@ -290,13 +290,7 @@ impl Recording {
         rec.log_static(format!("{p}/scene"), &rerun::ViewCoordinates::RUB())?;
         static_scene(rec, p, &spec.sim, scene)?;
         moving_scene(rec, p, &spec.sim, scene)?;
-        soft_mesh(rec, p, spec, outcome).map_err(|e| match e {
-            SoftMeshError::Recording(e) => e,
-            SoftMeshError::Replay(reason) => RecordingError::BadTask {
-                prefix: p.to_string(),
-                reason,
-            },
-        })?;
+        soft_mesh(rec, p, spec, outcome)?;
         let mut events = contacts(rec, p, scene)?;
         assistance(rec, p, outcome, params)?;
         attempt_events(&mut events, outcome);
@@ -724,19 +718,6 @@ fn moving_scene(
     Ok(())
 }
 
-/// Why the soft body's mesh could not be logged.
-enum SoftMeshError {
-    Recording(RecordingError),
-    /// The replay did not reproduce the outcome's scene.
-    Replay(String),
-}
-
-impl<E: Into<RecordingError>> From<E> for SoftMeshError {
-    fn from(e: E) -> Self {
-        SoftMeshError::Recording(e.into())
-    }
-}
-
 /// The soft model's deformed mesh, every tick (nothing for the rigid model). The outcome keeps
 /// the world's reports, not its mesh, so the world is stepped again from the task's start with
 /// the commands the scene records (each tick's tip and holding pipette targets). The world is
@@ -747,7 +728,7 @@ fn soft_mesh(
     p: &str,
     spec: &TaskSpec,
     outcome: &TaskOutcome,
-) -> Result<(), SoftMeshError> {
+) -> Result<(), RecordingError> {
     if spec.sim.model != OocyteModel::Soft {
         return Ok(());
     }
@@ -755,7 +736,11 @@ fn soft_mesh(
     let Some(first) = scene.first() else {
         return Ok(());
     };
-    let replay_error = |what: String| SoftMeshError::Replay(format!("soft mesh replay: {what}"));
+    // The replay did not reproduce the outcome's scene: the task is refused.
+    let replay_error = |what: String| RecordingError::BadTask {
+        prefix: p.to_string(),
+        reason: format!("soft mesh replay: {what}"),
+    };
     let mut world = World::new(
         spec.sim.clone(),
         &SceneInit {
