@@ -12,7 +12,7 @@ use std::collections::{BTreeMap, BTreeSet, HashMap};
 use std::path::{Path, PathBuf};
 
 use super::part::{BenchPart, Part, PartBody, PartError, read_part};
-use super::{Shard, shard_of, task_key};
+use super::{Shard, task_key};
 use crate::report::{
     BenchData, Figures, ModelSetProvenance, Provenance, ReportError, SensitivityRun, TaskRecord,
     Timing, WrittenFile, write_report,
@@ -365,11 +365,7 @@ pub fn check_planned(
 ) {
     for lp in parts {
         let shard = lp.part.shard;
-        let want: Vec<&String> = index
-            .keys
-            .iter()
-            .filter(|k| shard_of(k, shard.count) == shard.index)
-            .collect();
+        let want: Vec<&String> = index.keys.iter().filter(|k| shard.owns(k)).collect();
         let have: Vec<&String> = planned(&lp.part).iter().collect();
         if want != have {
             let w: BTreeSet<&String> = want.iter().copied().collect();

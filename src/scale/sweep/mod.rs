@@ -158,6 +158,9 @@ type Setter = fn(&mut AssistParams, f64);
 type Getter = fn(&AssistParams) -> f64;
 
 /// The `[assistance]` keys a sweep can vary, with their setters and getters.
+/// The `[assistance]` keys a sweep can vary ([`assist_key`] has a setter and getter for each).
+const ASSIST_KEYS: [&str; 5] = ["d1_um", "d2_um", "beta", "f_max_n", "d3_um"];
+
 fn assist_key(key: &str) -> Option<(Setter, Getter)> {
     Some(match key {
         "d1_um" => (|p, v| p.d1_um = v, |p| p.d1_um),
@@ -392,7 +395,7 @@ fn resolve_parameters(spec: &SweepSpec, assist: &AssistParams) -> Result<Vec<Par
                 }
                 (Target::Task(*p), p.default)
             } else {
-                let known: Vec<&str> = ["d1_um", "d2_um", "beta", "f_max_n", "d3_um"]
+                let known: Vec<&str> = ASSIST_KEYS
                     .into_iter()
                     .chain(sensitivity.iter().map(|p| p.key))
                     .collect();
@@ -470,13 +473,14 @@ pub struct Evaluated {
     pub objective: f64,
 }
 
-/// The points of round `round`, numbered from `first_index`, given every point evaluated before.
+/// The points of round `round`, given every point evaluated before (they are numbered on from
+/// `history`'s).
 pub fn points_for_round(
     sweep: &Sweep,
     round: u32,
     history: &[Evaluated],
-    first_index: usize,
 ) -> Result<Vec<Point>, SweepError> {
+    let first_index = history.len();
     let mut values = Vec::new();
     if round == 0 {
         values.push(sweep.paper_values());
@@ -698,10 +702,7 @@ pub fn run_points(
         .map(|p| {
             sweep
                 .assist_params(&p.values)
-                .map_err(|e| SweepError::Invalid {
-                    origin: sweep.origin.clone(),
-                    message: format!("point {}: {e}", p.index),
-                })
+                .map_err(|e| invalid(sweep, format!("point {}: {e}", p.index)))
         })
         .collect::<Result<_, _>>()?;
     let mut out: Vec<Vec<TaskRecord>> = vec![Vec::new(); points.len()];
@@ -800,4 +801,20 @@ pub fn evaluate(
     };
     e.objective = sweep.objective(&e.metrics);
     Ok(e)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_listed_assistance_key_is_sweepable() {
+        for key in ASSIST_KEYS {
+            let (set, get) = assist_key(key).unwrap();
+            let mut p = AssistParams::default();
+            set(&mut p, 0.123);
+            assert_eq!(get(&p), 0.123, "{key}");
+        }
+        assert!(assist_key("d4_um").is_none());
+    }
 }

@@ -89,7 +89,7 @@ pub fn run_sweep(
         Vec::new()
     };
     if let Some(shard) = options.shard {
-        let points = points_for_round(sweep, rounds_done, &history, history.len())?;
+        let points = points_for_round(sweep, rounds_done, &history)?;
         let records = run_points(sweep, &plan, &models, &points, shard, progress)?;
         let runs: usize = records.iter().map(Vec::len).sum();
         let simulated_s = records
@@ -134,7 +134,7 @@ pub fn run_sweep(
         }]);
     }
     for round in rounds_done..sweep.rounds() {
-        let points = points_for_round(sweep, round, &history, history.len())?;
+        let points = points_for_round(sweep, round, &history)?;
         let records = run_points(sweep, &plan, &models, &points, Shard::WHOLE, progress)?;
         for (point, recs) in points.iter().zip(records) {
             history.push(evaluate(sweep, point, recs)?);
