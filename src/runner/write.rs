@@ -51,6 +51,17 @@ pub fn write_outputs(
             ),
         });
     }
+    written.extend(write_all_trained(out, models)?);
+    Ok(written)
+}
+
+/// Writes every model set trained here ([`write_trained`]): set 1 in `models/` and `demos/`,
+/// set k ≥ 2 in `models-k/` and `demos-k/`.
+pub fn write_all_trained(
+    out: &Path,
+    models: &[LoadedModels],
+) -> Result<Vec<WrittenFile>, RunError> {
+    let mut written = Vec::new();
     for (k, m) in models.iter().enumerate() {
         let suffix = if k == 0 {
             String::new()

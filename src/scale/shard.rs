@@ -111,19 +111,10 @@ fn write_shard(
     let mut written = Vec::new();
     write_part_dir(out, part, &[("tasks.csv", csv)], |tmp| {
         if owner {
-            for (k, m) in models.iter().enumerate() {
-                let suffix = if k == 0 {
-                    String::new()
-                } else {
-                    format!("-{}", k + 1)
-                };
-                written.extend(write::write_trained(tmp, &suffix, m).map_err(|e| {
-                    PartError::Invalid {
-                        path: tmp.to_path_buf(),
-                        message: e.to_string(),
-                    }
-                })?);
-            }
+            written = write::write_all_trained(tmp, models).map_err(|e| PartError::Invalid {
+                path: tmp.to_path_buf(),
+                message: e.to_string(),
+            })?;
         }
         Ok(())
     })
