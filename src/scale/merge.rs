@@ -626,12 +626,6 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<Vec<WrittenFile>, MergeErro
     }
 }
 
-/// SHA-256 of a text, hex.
-pub fn sha256_hex(text: &str) -> String {
-    use sha2::{Digest, Sha256};
-    hex::encode(Sha256::digest(text.as_bytes()))
-}
-
 /// Merges the parts of one sweep round: the same sweep file, round, history and points in every
 /// part, every point's runs present exactly once; then the round's points are evaluated and the
 /// sweep's folder is written with the history before them.

@@ -114,6 +114,11 @@ pub fn build_sha256() -> &'static str {
     })
 }
 
+/// SHA-256 of a text, hex (a sweep file's identity in its parts and outputs).
+pub fn sha256_hex(text: &str) -> String {
+    hex::encode(Sha256::digest(text.as_bytes()))
+}
+
 fn file_sha256(path: &Path) -> std::io::Result<String> {
     let mut f = std::fs::File::open(path)?;
     let mut hasher = Sha256::new();

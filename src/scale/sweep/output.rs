@@ -520,7 +520,7 @@ pub fn write_sweep(
         format: SWEEP_FORMAT.into(),
         format_version: SWEEP_VERSION,
         name: sweep.spec.name.clone(),
-        sweep_sha256: super::super::merge::sha256_hex(&sweep.source),
+        sweep_sha256: crate::scale::sha256_hex(&sweep.source),
         scenario_sha256: sweep.scenario.sha256(),
         condition: sweep.conditions[0].name().to_string(),
         parameters: sweep.parameters.iter().map(|q| q.key.clone()).collect(),

@@ -9,8 +9,8 @@ use super::{Evaluated, Point, Sweep, SweepError, evaluate, points_for_round, run
 use crate::report::{TaskRecord, Timing, WrittenFile};
 use crate::runner::{ModelChoice, Progress, RunError, models, plan};
 use crate::scale::Shard;
-use crate::scale::merge::sha256_hex;
 use crate::scale::part::{PART_FORMAT, PART_VERSION, Part, PartBody, PartError, write_part_dir};
+use crate::scale::sha256_hex;
 use crate::scale::shard::provenance;
 
 /// What a sweep run asks for besides the sweep file.
