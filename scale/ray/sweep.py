@@ -108,7 +108,8 @@ def run(args: argparse.Namespace) -> dict:
     return summary
 
 
-def main(argv: list[str] | None = None) -> int:
+def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
+    """The driver's options (`main`'s command line)."""
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--binary", default="microassist", help="the microassist binary (same path on every node)")
     ap.add_argument("--kind", choices=["bench", "sweep"], default="bench")
@@ -122,6 +123,11 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     if args.shards < 1:
         ap.error("--shards must be ≥ 1")
+    return args
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv)
     if args.address:
         ray.init(address=args.address)
     else:

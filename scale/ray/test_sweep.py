@@ -68,10 +68,11 @@ d2_um = { low = 10.0, high = 50.0 }
 
 
 def args(binary: str, kind: str, input_: Path, run_dir: Path, shards: int) -> object:
-    return driver.argparse.Namespace(
-        binary=binary, kind=kind, input=str(input_), shards=shards, run_dir=str(run_dir),
-        models=None, cpus_per_shard=1, address=None, num_cpus=2,
-    )
+    """The driver's own options, parsed from its command line (so every default is the driver's)."""
+    return driver.parse_args([
+        "--binary", binary, "--kind", kind, "--input", str(input_), "--shards", str(shards),
+        "--run-dir", str(run_dir), "--num-cpus", "2",
+    ])
 
 
 def report(d: Path) -> dict:
