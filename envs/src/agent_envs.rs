@@ -142,6 +142,24 @@ impl AssistanceEnv {
         })
     }
 
+    /// The same env (task, models, reference, parameters, action) with its seed sequence
+    /// starting at `seed`, and no episode: what [`Self::new`] would build with that seed, without
+    /// checking and loading everything again (a vector env's members).
+    pub fn with_seed(&self, seed: u64) -> Self {
+        let mut spec = self.spec.clone();
+        spec.seed = seed;
+        Self {
+            spec,
+            models: self.models.clone(),
+            params: self.params.clone(),
+            reference: self.reference,
+            kind: self.kind,
+            next_seed: seed,
+            keep: self.keep,
+            run: None,
+        }
+    }
+
     /// Number of ideal points in the observation (the GMM's components; 0 without one).
     pub fn ideal_point_count(&self) -> usize {
         if self.uses_gmm() {
@@ -622,6 +640,48 @@ mod tests {
             assert_eq!(n + 1, want.samples.len(), "{c}");
             assert_eq!(env.metrics().unwrap(), want.metrics, "{c}");
         }
+    }
+
+    /// A copy with another seed runs the episodes of an env built with that seed.
+    #[test]
+    fn an_env_with_another_seed_is_the_env_built_with_it() {
+        let models = synthetic_models(2);
+        let build = |seed: u64| {
+            let s = TaskSpec {
+                seed,
+                ..spec("D", Condition::C, 2.0)
+            };
+            AssistanceEnv::new(
+                s,
+                Some(models.clone()),
+                Some(Condition::C),
+                AssistParams::default(),
+                AssistActionKind::Vector,
+            )
+            .unwrap()
+        };
+        let run = |env: &mut AssistanceEnv| {
+            let (mut obs, _) = env.reset(None, None).unwrap();
+            let mut seen = vec![obs.clone()];
+            loop {
+                let (o, t) = env.step(&obs.reference_assistance_um).unwrap();
+                obs = o;
+                seen.push(obs.clone());
+                if t.terminated || t.truncated {
+                    break;
+                }
+            }
+            (seen, env.metrics().unwrap())
+        };
+        let mut copy = build(1).with_seed(7);
+        let mut built = build(7);
+        let (a, b) = (run(&mut copy), run(&mut built));
+        assert_eq!(a, b);
+        assert_ne!(
+            a.0[0],
+            run(&mut build(1)).0[0],
+            "another seed, another start"
+        );
     }
 
     #[test]

@@ -110,22 +110,23 @@ impl VecAssistEnv {
         if num_envs == 0 {
             return Err(value_err("num_envs must be at least 1"));
         }
-        let envs = (0..num_envs as u64)
-            .map(|i| {
-                build_assistance(
-                    operator,
-                    condition,
-                    models.clone(),
-                    operators.clone(),
-                    device,
-                    initial_height_um,
-                    time_limit_s,
-                    seed.wrapping_add(i),
-                    action,
-                )
-            })
-            .collect::<PyResult<Vec<_>>>()?;
-        let ideal = envs.first().map_or(0, AssistanceEnv::ideal_point_count);
+        // One env built (and its models loaded) from the arguments; the others are its copies
+        // with their seeds.
+        let first = build_assistance(
+            operator,
+            condition,
+            models,
+            operators,
+            device,
+            initial_height_um,
+            time_limit_s,
+            seed,
+            action,
+        )?;
+        let envs: Vec<AssistanceEnv> = (0..num_envs as u64)
+            .map(|i| first.with_seed(seed.wrapping_add(i)))
+            .collect();
+        let ideal = first.ideal_point_count();
         Ok(Self {
             ended: vec![false; num_envs],
             envs: Mutex::new(envs),
