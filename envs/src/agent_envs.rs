@@ -510,8 +510,9 @@ impl OperatorRun {
     }
 }
 
-/// The spec of the next episode: `seed` or the env's sequence, with the reset's options.
-fn next_spec(
+/// The spec of the next episode: `seed` or the env's sequence, with the reset's options (every
+/// env's reset).
+pub(crate) fn next_spec(
     base: &TaskSpec,
     next_seed: &mut u64,
     seed: Option<u64>,
@@ -581,14 +582,21 @@ impl HasEpisode for OperatorRun {
     }
 }
 
-fn transition(ep: &Episode, collisions: u32, extra: f64) -> Transition {
+/// Every env's reward of a tick of `ep` in which `collisions` attempts were classified
+/// collisions: −Δt (time is the cost), [`REWARD_COLLISION`] per collision, [`REWARD_COMPLETE`]
+/// when the task completed.
+pub(crate) fn tick_reward(ep: &Episode, collisions: u32) -> f64 {
     let dt = 1.0 / ep.spec.sim.control_hz;
-    let mut reward = -dt + REWARD_COLLISION * f64::from(collisions) + extra;
+    let mut reward = -dt + REWARD_COLLISION * f64::from(collisions);
     if ep.completed {
         reward += REWARD_COMPLETE;
     }
+    reward
+}
+
+fn transition(ep: &Episode, collisions: u32, extra: f64) -> Transition {
     Transition {
-        reward,
+        reward: tick_reward(ep, collisions) + extra,
         terminated: ep.completed,
         truncated: ep.truncated,
         info: ep.info(),

@@ -9,6 +9,7 @@
 
 use microassist_policies::ColourBand;
 
+use crate::agent_envs::{next_spec, tick_reward};
 use crate::contract::{BoxSpace, Env, Info, ResetOptions, Step};
 use crate::episode::{AssistAction, Episode};
 use crate::spec::TaskSpec;
@@ -19,11 +20,12 @@ pub const WORKSPACE_HALF_UM: f64 = 3000.0;
 /// Largest force an assistance action may ask for, N (the haptic device's continuous force).
 pub const MAX_ACTION_FORCE_N: f64 = crate::devices::phantom_premium_15hf::CONTINUOUS_FORCE_N;
 
-const REWARD_COMPLETE: f64 = 10.0;
-const REWARD_COLLISION: f64 = -1.0;
+/// Positions in an observation lie within ±this of the cell's start centre, µm: the workspace
+/// plus 2 mm, so a tracked position just outside it still reads.
+pub const POSITION_BOUND_UM: f64 = WORKSPACE_HALF_UM + 2000.0;
 
 fn observation_space(time_limit_s: f64) -> BoxSpace {
-    let w = WORKSPACE_HALF_UM + 2000.0;
+    let w = POSITION_BOUND_UM;
     BoxSpace::new(&[
         ("t_s", 0.0, time_limit_s + 1.0),
         ("cell_top_x_um", -w, w),
@@ -64,17 +66,7 @@ impl Core {
         seed: Option<u64>,
         options: Option<&ResetOptions>,
     ) -> Result<(Vec<f64>, Info), EnvError> {
-        let mut spec = self.spec.clone();
-        spec.seed = seed.unwrap_or(self.next_seed);
-        self.next_seed = spec.seed.wrapping_add(1);
-        if let Some(o) = options {
-            if let Some(h) = o.initial_height_um {
-                spec.initial_height_um = h;
-            }
-            if let Some(xy) = o.initial_offset_xy_um {
-                spec.initial_offset_xy_um = xy;
-            }
-        }
+        let spec = next_spec(&self.spec, &mut self.next_seed, seed, options);
         let ep = Episode::new(&spec, self.with_operator)?;
         let obs = ep.observation();
         let info = ep.info();
@@ -92,11 +84,7 @@ impl Core {
 
     fn finish_step(&mut self, collisions: u32) -> Result<Step, EnvError> {
         let ep = self.episode.as_ref().ok_or(EnvError::NotReset)?;
-        let dt = 1.0 / ep.spec.sim.control_hz;
-        let mut reward = -dt + REWARD_COLLISION * f64::from(collisions);
-        if ep.completed {
-            reward += REWARD_COMPLETE;
-        }
+        let reward = tick_reward(ep, collisions);
         let mut obs = ep.observation();
         // keep the observation inside its space even if a policy pushed the pipette out
         for (v, (lo, hi)) in obs

@@ -62,7 +62,7 @@ from .render import top_view
 #: Half-width of the Rust envs' workspace, µm: the bound of an `A(t)` action.
 WORKSPACE_HALF_UM = float(_native.WORKSPACE_HALF_UM)
 #: Positions lie within ± this of the cell's start centre, µm (the workspace plus a 2 mm margin).
-POSITION_BOUND_UM = WORKSPACE_HALF_UM + 2000.0
+POSITION_BOUND_UM = float(_native.POSITION_BOUND_UM)
 #: The Phantom Premium 1.5 HF's workspace, mm (half of it each way from the stylus start).
 HAPTIC_WORKSPACE_MM = tuple(_native.HAPTIC_WORKSPACE_MM)
 #: The device's continuous force, N (what the hand can be pushed with at most).

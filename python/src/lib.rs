@@ -22,12 +22,11 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(convert::operator_names, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     // The Rust side's bounds, so that the Python spaces cannot drift from them.
-    m.add(
-        "WORKSPACE_HALF_UM",
-        microassist_envs::gym_envs::WORKSPACE_HALF_UM,
-    )?;
     {
         use microassist_envs::devices::phantom_premium_15hf as device;
+        use microassist_envs::gym_envs::{POSITION_BOUND_UM, WORKSPACE_HALF_UM};
+        m.add("WORKSPACE_HALF_UM", WORKSPACE_HALF_UM)?;
+        m.add("POSITION_BOUND_UM", POSITION_BOUND_UM)?;
         m.add("HAPTIC_WORKSPACE_MM", device::WORKSPACE_MM)?;
         m.add("DEVICE_CONTINUOUS_FORCE_N", device::CONTINUOUS_FORCE_N)?;
     }
