@@ -21,6 +21,10 @@ use crate::protocol::{
     TrackerState, Welcome,
 };
 
+/// The mock manipulators' top speed, µm/s (the Welcome announces it and a MoveTo is held to
+/// it): 1 mm/s, a motorised micromanipulator's usual range.
+const MAX_SPEED_UM_S: f64 = 1000.0;
+
 /// Fault injection switches; set through [`MockBridge::faults`].
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct MockFaults {
@@ -411,7 +415,7 @@ impl Server {
                 speed_um_s,
             } if injection => {
                 self.injection.target = target_um.into();
-                self.injection.speed = speed_um_s.min(1000.0);
+                self.injection.speed = speed_um_s.min(MAX_SPEED_UM_S);
             }
             ManipulatorCommand::Stop => {
                 s.observed.stops += 1;
@@ -591,8 +595,8 @@ fn welcome(cfg: &MockConfig, echo_timestamp_us: u64) -> Welcome {
         haptic_rate_hz: cfg.haptic_hz,
         tracker_rate_hz: cfg.tracker_hz,
         manipulator_rate_hz: cfg.manipulator_hz,
-        injection: info(1000.0),
-        holding: info(1000.0),
+        injection: info(MAX_SPEED_UM_S),
+        holding: info(MAX_SPEED_UM_S),
         echo_timestamp_us,
     }
 }

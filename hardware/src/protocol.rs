@@ -516,7 +516,7 @@ pub fn encode_frame(frame: &Frame, buf: &mut [u8]) -> Result<usize, BufferTooSma
 /// length, CRC-32, reserved bytes, enumerations, finiteness of every float. Never panics.
 pub fn decode_frame(bytes: &[u8]) -> Result<Frame, DecodeError> {
     let mut r = Reader { buf: bytes, pos: 0 };
-    let kind = r.header(bytes.len())?;
+    let kind = r.header()?;
     check_length_and_crc(bytes, kind)?;
     let seq = r.u32();
     let timestamp_us = r.u64();
@@ -696,7 +696,8 @@ impl Reader<'_> {
     /// The header up to the payload length, for a datagram of `len` bytes: minimum length,
     /// magic, version, kind, and the payload length the kind fixes. Leaves the reader at the
     /// sequence number.
-    fn header(&mut self, len: usize) -> Result<Kind, DecodeError> {
+    fn header(&mut self) -> Result<Kind, DecodeError> {
+        let len = self.buf.len();
         if len < HEADER_LEN + CRC_LEN {
             return Err(DecodeError::TooShort { len });
         }
