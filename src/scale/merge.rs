@@ -393,12 +393,14 @@ fn model_seeds(part: &LoadedPart) -> Vec<Option<u64>> {
         .collect()
 }
 
-/// Merges bench parts into the whole run's report in `out` (must not exist or be empty).
-pub fn merge_bench(parts: &[LoadedPart], out: &Path) -> Result<Vec<WrittenFile>, MergeError> {
-    refuse_existing_output(out)?;
-    check_common(parts)?;
-    let scenario = scenario_of(&parts[0])?;
-    let index = TaskIndex::new(&scenario);
+/// Merges bench parts (their common checks passed, `scenario` theirs, `index` its tasks) into
+/// the whole run's report in `out`.
+fn merge_bench(
+    parts: &[LoadedPart],
+    scenario: &Scenario,
+    index: &TaskIndex,
+    out: &Path,
+) -> Result<Vec<WrittenFile>, MergeError> {
     let bench: Vec<(&Path, &BenchPart)> = parts
         .iter()
         .filter_map(|lp| match &lp.part.body {
@@ -410,7 +412,7 @@ pub fn merge_bench(parts: &[LoadedPart], out: &Path) -> Result<Vec<WrittenFile>,
     let mut problems = Vec::new();
     check_planned(
         parts,
-        &index,
+        index,
         |p| match &p.body {
             PartBody::Bench(b) => &b.planned,
             PartBody::Sweep(_) => &[],
@@ -425,7 +427,7 @@ pub fn merge_bench(parts: &[LoadedPart], out: &Path) -> Result<Vec<WrittenFile>,
         }
     };
     let placed = place_records(
-        &index,
+        index,
         bench.iter().map(|(d, b)| (*d, b.tasks.as_slice())),
         &expected,
         &|_| true,
@@ -448,7 +450,7 @@ pub fn merge_bench(parts: &[LoadedPart], out: &Path) -> Result<Vec<WrittenFile>,
         ));
     }
     let first_seed = model_seeds.first().copied().flatten();
-    let sensitivity = merge_sensitivity(&index, &bench, &placed, first_seed, &mut problems);
+    let sensitivity = merge_sensitivity(index, &bench, &placed, first_seed, &mut problems);
     if !problems.is_empty() {
         return Err(MergeError::Refused(listing(
             "problems in the parts",
@@ -620,21 +622,25 @@ fn copy_dir(src: &Path, dst: &Path) -> std::io::Result<()> {
 pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<Vec<WrittenFile>, MergeError> {
     refuse_existing_output(out)?;
     let parts = read_parts(dirs)?;
+    check_common(&parts)?;
+    let scenario = scenario_of(&parts[0])?;
+    let index = TaskIndex::new(&scenario);
     match &parts[0].part.body {
-        PartBody::Bench(_) => merge_bench(&parts, out),
-        PartBody::Sweep(_) => merge_sweep(&parts, out),
+        PartBody::Bench(_) => merge_bench(&parts, &scenario, &index, out),
+        PartBody::Sweep(_) => merge_sweep(&parts, &scenario, &index, out),
     }
 }
 
 /// Merges the parts of one sweep round: the same sweep file, round, history and points in every
 /// part, every point's runs present exactly once; then the round's points are evaluated and the
 /// sweep's folder is written with the history before them.
-pub fn merge_sweep(parts: &[LoadedPart], out: &Path) -> Result<Vec<WrittenFile>, MergeError> {
+fn merge_sweep(
+    parts: &[LoadedPart],
+    scenario: &Scenario,
+    index: &TaskIndex,
+    out: &Path,
+) -> Result<Vec<WrittenFile>, MergeError> {
     use crate::scale::sweep::{Sweep, evaluate, unit_key};
-    refuse_existing_output(out)?;
-    check_common(parts)?;
-    let scenario = scenario_of(&parts[0])?;
-    let index = TaskIndex::new(&scenario);
     let sweeps: Vec<(&Path, &crate::scale::sweep::run::SweepPart)> = parts
         .iter()
         .filter_map(|lp| match &lp.part.body {
@@ -709,7 +715,7 @@ pub fn merge_sweep(parts: &[LoadedPart], out: &Path) -> Result<Vec<WrittenFile>,
     for (k, point) in s0.points.iter().enumerate() {
         let context = format!(" at point {}", point.index);
         let placed = place_records(
-            &index,
+            index,
             sweeps.iter().map(|(d, s)| (*d, s.records[k].as_slice())),
             &expected,
             &in_sweep,
