@@ -162,7 +162,8 @@ pub fn read_part(dir: &Path) -> Result<Part, PartError> {
 
 /// Writes a part folder at `out` (must not exist, or be an empty folder): `files` (name →
 /// contents, written first), then `part.json`, all in a temporary sibling folder renamed to
-/// `out` at the end. `extra` may add more into the temporary folder before `part.json`.
+/// `out` at the end. `extra` may add more into the temporary folder before `part.json`. On an
+/// error the temporary folder is removed (only a killed process leaves one behind).
 pub fn write_part_dir(
     out: &Path,
     part: &Part,
@@ -184,18 +185,89 @@ pub fn write_part_dir(
     std::fs::create_dir_all(parent).map_err(io(parent))?;
     let tmp = parent.join(format!(".{name}.partial-{}", std::process::id()));
     std::fs::create_dir(&tmp).map_err(io(&tmp))?;
-    for (file, bytes) in files {
-        let p = tmp.join(file);
-        std::fs::write(&p, bytes).map_err(io(&p))?;
+    let written = (|| {
+        for (file, bytes) in files {
+            let p = tmp.join(file);
+            std::fs::write(&p, bytes).map_err(io(&p))?;
+        }
+        extra(&tmp)?;
+        let json = serde_json::to_string(part).map_err(|e| PartError::Invalid {
+            path: tmp.join(PART_FILE),
+            message: e.to_string(),
+        })?;
+        let p = tmp.join(PART_FILE);
+        std::fs::write(&p, json + "\n").map_err(io(&p))?;
+        // rename(2) onto an empty folder replaces it; onto a non-empty one it fails, so nothing
+        // is overwritten (the caller refused a non-empty `out` before running).
+        std::fs::rename(&tmp, out).map_err(io(out))
+    })();
+    if written.is_err() {
+        // Ours: created above by create_dir, which fails on an existing folder.
+        let _ = std::fs::remove_dir_all(&tmp);
     }
-    extra(&tmp)?;
-    let json = serde_json::to_string(part).map_err(|e| PartError::Invalid {
-        path: tmp.join(PART_FILE),
-        message: e.to_string(),
-    })?;
-    let p = tmp.join(PART_FILE);
-    std::fs::write(&p, json + "\n").map_err(io(&p))?;
-    // rename(2) onto an empty folder replaces it; onto a non-empty one it fails, so nothing is
-    // overwritten (the caller refused a non-empty `out` before running).
-    std::fs::rename(&tmp, out).map_err(io(out))
+    written
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn part() -> Part {
+        Part {
+            format: PART_FORMAT.to_string(),
+            format_version: PART_VERSION,
+            shard: Shard { index: 0, count: 1 },
+            provenance: PartProvenance {
+                microassist_version: "0".into(),
+                build_sha256: String::new(),
+                scenario: "s".into(),
+                scenario_file: "s.toml".into(),
+                scenario_sha256: String::new(),
+                scenario_source: String::new(),
+                models: Vec::new(),
+                oocyte_model: OocyteModel::Rigid,
+            },
+            timing: Timing::default(),
+            body: PartBody::Bench(BenchPart {
+                planned: Vec::new(),
+                tasks: Vec::new(),
+                owns_figures: false,
+                trajectories: Vec::new(),
+                gmm: None,
+                lstm_rollout: None,
+                sensitivity: Vec::new(),
+            }),
+        }
+    }
+
+    /// Folders in `dir` (the temporary sibling starts with a dot).
+    fn entries(dir: &Path) -> Vec<String> {
+        let mut v: Vec<String> = std::fs::read_dir(dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().to_string())
+            .collect();
+        v.sort();
+        v
+    }
+
+    #[test]
+    fn a_part_is_written_whole_or_leaves_nothing() {
+        let d = tempfile::tempdir().unwrap();
+        let out = d.path().join("shard-0");
+        write_part_dir(&out, &part(), &[("tasks.csv", b"x\n".to_vec())], |_| Ok(())).unwrap();
+        assert_eq!(entries(d.path()), ["shard-0"]);
+        assert_eq!(entries(&out), [PART_FILE, "tasks.csv"]);
+        assert_eq!(read_part(&out).unwrap(), part());
+
+        // A failure after the temporary folder was made removes it; `out` is not made.
+        let failed = d.path().join("shard-1");
+        let e = write_part_dir(&failed, &part(), &[], |tmp| {
+            Err(PartError::Invalid {
+                path: tmp.to_path_buf(),
+                message: "refused".into(),
+            })
+        });
+        assert!(e.is_err());
+        assert_eq!(entries(d.path()), ["shard-0"]);
+    }
 }
