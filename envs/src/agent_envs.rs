@@ -238,16 +238,14 @@ impl AssistanceEnv {
             AssistActionKind::Vector => run.rules.apply(&input, action),
             AssistActionKind::Force => run.rules.apply_force(&input, action),
         };
+        // Out of the network's range: the reference's inputs (the rules have no network).
         if run.pending.take().is_some_and(|r| r.inputs_out_of_range) {
             run.episode.count_out_of_distribution();
         }
-        let shown = AssistAction::from_output(&out);
-        run.episode
-            .set_display(&shown, run.rules.ideal_points_um(), out.nearest);
+        let shown = run
+            .episode
+            .present(out, run.rules.ideal_points_um(), self.keep);
         run.last = Some(out);
-        if self.keep {
-            run.episode.push_output(out);
-        }
         let collisions = run.episode.step_operator(&shown)?;
         if !run.episode.ended() {
             run.look();
@@ -476,15 +474,7 @@ impl OperatorRun {
             return;
         };
         let out = c.step(&self.episode.controller_input());
-        if out.inputs_out_of_range {
-            self.episode.count_out_of_distribution();
-        }
-        if keep {
-            self.episode.push_output(out);
-        }
-        self.action = AssistAction::from_output(&out);
-        self.episode
-            .set_display(&self.action, c.ideal_points_um(), out.nearest);
+        self.action = self.episode.present(out, c.ideal_points_um(), keep);
     }
 
     fn observation(&self) -> OperatorObs {

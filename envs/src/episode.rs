@@ -429,9 +429,24 @@ impl Episode {
         self.scene = Some(scene);
     }
 
-    /// Keeps the assistance output of a tick (the outcome's `outputs`, for recordings).
-    pub(crate) fn push_output(&mut self, out: ControllerOutput) {
-        self.outputs.push(out);
+    /// Presents this tick's assistance output: counts a tick whose inputs were outside the
+    /// network's range, keeps the output when `keep` (the outcome's `outputs`), draws the
+    /// display with the controller's ideal points; returns what the operator gets.
+    pub(crate) fn present(
+        &mut self,
+        out: ControllerOutput,
+        ideal: &[Vec3],
+        keep: bool,
+    ) -> AssistAction {
+        if out.inputs_out_of_range {
+            self.acc.out_of_distribution_tick();
+        }
+        if keep {
+            self.outputs.push(out);
+        }
+        let action = AssistAction::from_output(&out);
+        self.set_display(&action, ideal, out.nearest);
+        action
     }
 
     /// The metrics the episode would finish with now ([`Self::finish`]'s, without ending it).
@@ -544,14 +559,7 @@ pub fn run_task(
         let action = match controller.as_deref_mut() {
             Some(c) => {
                 let out = c.step(&ep.controller_input());
-                if out.inputs_out_of_range {
-                    ep.acc.out_of_distribution_tick();
-                }
-                ep.outputs.push(out);
-                let action = AssistAction::from_output(&out);
-                let ideal = c.ideal_points_um();
-                ep.set_display(&action, ideal, out.nearest);
-                action
+                ep.present(out, c.ideal_points_um(), true)
             }
             None => AssistAction::default(),
         };
