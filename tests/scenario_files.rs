@@ -19,14 +19,14 @@ fn load(name: &str) -> Scenario {
     Scenario::load(&scenarios_dir().join(name)).unwrap()
 }
 
-/// Every `scenarios/*.toml` that is a scenario (all but envs' `operators.toml`) loads.
+/// Every `scenarios/*.toml` is a scenario and loads (the operator profiles are envs' own file).
 #[test]
 fn every_committed_scenario_loads() {
     let mut loaded = Vec::new();
     for entry in std::fs::read_dir(scenarios_dir()).unwrap() {
         let path = entry.unwrap().path();
         let name = path.file_name().unwrap().to_string_lossy().to_string();
-        if path.extension().is_some_and(|e| e == "toml") && name != "operators.toml" {
+        if path.extension().is_some_and(|e| e == "toml") {
             let s = Scenario::load(&path).unwrap_or_else(|e| panic!("{e}"));
             assert!(!s.tasks().is_empty(), "{name} plans no task");
             loaded.push(name);

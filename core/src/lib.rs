@@ -7,6 +7,8 @@
 //! - [`check`]: the checks a configured number must pass at a boundary (file, scenario, device
 //!   config) — finite, positive, non-negative, within a range — each returning a [`BadValue`]
 //!   that names the field, so each crate wraps it into its own error with the file.
+//! - [`output`]: the rule every writer of an output folder follows (refused when it exists and
+//!   is not empty, so nothing already written is lost).
 //!
 //! ```
 //! use microassist_core::check;
@@ -15,6 +17,8 @@
 //! assert_eq!(e.field, "beta");
 //! assert_eq!(e.to_string(), "`beta` must be finite and within [0, 1], got NaN");
 //! ```
+
+pub mod output;
 
 /// The project's 3-D vector: µm for positions and displacements, N for forces, camera frame.
 pub type Vec3 = nalgebra::Vector3<f64>;

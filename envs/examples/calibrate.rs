@@ -1,6 +1,6 @@
 //! Prints condition-(a) figures per operator (the calibration procedure's step 2):
 //! `cargo run --release -p microassist-envs --example calibrate [reps] [base_seed] [operators.toml]`
-//! (default: 5 repetitions, seeds from 1000, the embedded `scenarios/operators.toml`; a file
+//! (default: 5 repetitions, seeds from 1000, the embedded `envs/operators.toml`; a file
 //! given here is read at run time, so a profile can be tried without rebuilding).
 
 use microassist_envs::{

@@ -30,7 +30,7 @@
 //! values are drawn per operator from the literature's ranges, seeded by the operator's name.
 //!
 //! ## Calibration (condition (a) only)
-//! Perception, motor and timing parameters of the novices A–F in `scenarios/operators.toml` are
+//! Perception, motor and timing parameters of the novices A–F in `envs/operators.toml` are
 //! tuned by hand against the paper's condition-(a) averages only — task time 40.5 s, collision
 //! rate 17.3 %, success rate 54.4 % — with the per-participant rows of Tables I–III as a guide to
 //! how the six differ (A slow and collision-prone, E fast and accurate). Procedure:
@@ -51,7 +51,7 @@
 //! condition (a) cannot see them and they are not calibrated: their values come from the
 //! literature alone. Conditions (b) and (c) are outcomes and are never used to tune anything.
 //! The figures the current file reaches are printed by step 2's command and listed in
-//! `scenarios/operators.toml`'s header.
+//! `envs/operators.toml`'s header.
 
 //! ## Config keys
 //! A task file ([`TaskSpec::load`], TOML, unknown keys refused, errors name file and field):
@@ -62,7 +62,7 @@
 //! `env.haptic` (`um_per_mm`, `force_limit_n`, `device_mass_kg`, `servo_substeps`),
 //! `env.attempts` (`min_roll_deg`, `max_off_axis_fraction`, `gap_s`), `env.target_tolerance_deg`.
 //! Operator profiles: every field of [`OperatorProfile`] is required except the `haptic` table,
-//! which pins haptic traits instead of the population draw (see `scenarios/operators.toml`).
+//! which pins haptic traits instead of the population draw (see `envs/operators.toml`).
 
 pub mod agent_envs;
 pub mod assistance;

@@ -133,7 +133,7 @@ impl Default for TaskSpec {
 /// The embedded expert; the embedded file is guarded by a unit test, so this cannot fail in a
 /// released build.
 fn fallback_profile() -> OperatorProfile {
-    panic!("the embedded scenarios/operators.toml does not parse; its unit test says why")
+    panic!("the embedded envs/operators.toml does not parse; its unit test says why")
 }
 
 impl TaskSpec {

@@ -136,11 +136,8 @@ fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
 }
 
 fn expert_block() -> String {
-    let all = std::fs::read_to_string(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../scenarios/operators.toml"
-    ))
-    .unwrap();
+    let all =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/operators.toml")).unwrap();
     let start = all.find("[[operator]]").unwrap();
     let end = all[start + 1..].find("[[operator]]").unwrap() + start + 1;
     all[start..end].to_owned()

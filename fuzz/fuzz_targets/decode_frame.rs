@@ -1,6 +1,6 @@
 //! `cargo +nightly fuzz run decode_frame`: the bridge frame decoder must never panic, and any
 //! frame it accepts must re-encode to the very same bytes. It starts from the committed seeds in
-//! `fuzz/corpus/decode_frame/seed-*`; `hardware/tests/fuzz_corpus.rs` replays that directory
+//! `fuzz/corpus/decode_frame/seed-*`; `tests/fuzz_corpus.rs` replays that directory
 //! (and `fuzz/artifacts/decode_frame/`) with the same check on the stable toolchain.
 #![no_main]
 

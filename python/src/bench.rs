@@ -14,8 +14,8 @@ use std::path::PathBuf;
 use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
-use microassist::runner::{self, ModelChoice, RunOptions, Silent};
-use microassist::scenario::Scenario;
+use microassist_bench::runner::{self, ModelChoice, RunOptions, Silent};
+use microassist_bench::scenario::Scenario;
 use microassist_envs::{
     AssistRules, Condition, ExternalController, ExternalFactory, PolicyInput, with_external,
 };

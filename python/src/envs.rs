@@ -15,8 +15,8 @@ use microassist_sim::TickReport;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
 
-use microassist::recording::{Recording, refuse_existing, task_prefix};
 use microassist_envs::TaskOutcome;
+use microassist_io::recording::{Recording, refuse_existing, task_prefix};
 
 use crate::convert::{
     action3, condition, device, info_dict, load_models, metrics_dict, points, reset_options,

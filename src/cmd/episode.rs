@@ -31,7 +31,7 @@ pub struct EpisodeArgs {
     /// Directory of trained models (gmm.json, lstm.json, lstm_absolute.json).
     #[arg(long)]
     pub models: Option<PathBuf>,
-    /// Operator profiles file (default: the embedded scenarios/operators.toml).
+    /// Operator profiles file (default: the embedded envs/operators.toml).
     #[arg(long)]
     pub operators: Option<PathBuf>,
     /// Device override: `joystick` or `haptic` (default: the condition's device).

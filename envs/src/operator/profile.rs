@@ -1,4 +1,4 @@
-//! Operator profiles: the parameters of one modelled person (`scenarios/operators.toml`).
+//! Operator profiles: the parameters of one modelled person (`envs/operators.toml`).
 
 use std::path::Path;
 
@@ -9,10 +9,10 @@ use crate::error::{in_range, invalid, non_negative, positive};
 use crate::operator::human::{HapticOverrides, HumanTraits};
 
 /// The embedded default profiles (the expert and novices A–F).
-pub const DEFAULT_OPERATORS_TOML: &str = include_str!("../../../scenarios/operators.toml");
+pub const DEFAULT_OPERATORS_TOML: &str = include_str!("../../operators.toml");
 
 /// Name used in errors for the embedded file.
-const EMBEDDED: &str = "scenarios/operators.toml (embedded)";
+const EMBEDDED: &str = "envs/operators.toml (embedded)";
 
 /// Whether the operator knows the expert strategy's fine points (see [`OperatorProfile`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -25,7 +25,7 @@ pub enum Skill {
 }
 
 /// One modelled person. Every field is required in the file (no silent defaults); units are in
-/// the names. Sources and calibration: see `scenarios/operators.toml` and the crate docs.
+/// the names. Sources and calibration: see `envs/operators.toml` and the crate docs.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct OperatorProfile {
@@ -189,7 +189,7 @@ pub fn parse_operators(text: &str, file: &str) -> Result<Vec<OperatorProfile>, E
     Ok(parsed.operator)
 }
 
-/// Loads `scenarios/operators.toml`-style profiles; errors name the file and the field.
+/// Loads `envs/operators.toml`-style profiles; errors name the file and the field.
 pub fn load_operators(path: &Path) -> Result<Vec<OperatorProfile>, EnvError> {
     let text = std::fs::read_to_string(path).map_err(|source| EnvError::Io {
         path: path.to_owned(),
@@ -198,7 +198,7 @@ pub fn load_operators(path: &Path) -> Result<Vec<OperatorProfile>, EnvError> {
     parse_operators(&text, &path.display().to_string())
 }
 
-/// The embedded default profiles (`scenarios/operators.toml`): `expert`, `A` … `F`.
+/// The embedded default profiles (`envs/operators.toml`): `expert`, `A` … `F`.
 pub fn default_operators() -> Vec<OperatorProfile> {
     // The embedded file is checked by a unit test; should it ever fail to parse, an empty list
     // makes `find_operator` report the name as unknown rather than panicking.
