@@ -35,10 +35,10 @@
 //! # Heights
 //!
 //! `initial_heights_um` is the tip's start height **relative to the cell top** `P_c^top`
-//! (DESIGN.md, "Episodes"): 0 starts level with the top of the cell, ±150 and ±300 µm above or
-//! below it, so every start is outside the cell; x and y start at the cell centre plus the
-//! optional `initial_offset_xy_um`. (The issue text said "relative to the cell centre"; DESIGN.md
-//! governs.)
+//! (docs/DESIGN.md, "Start heights"): 0 starts level with the top of the cell, ±150 and ±300 µm
+//! above or below it, so every start is outside the cell; x and y start at the cell centre plus the
+//! optional `initial_offset_xy_um`. (The issue text said "relative to the cell centre";
+//! docs/DESIGN.md, "Start heights" governs.)
 //!
 //! # Seeds
 //!
@@ -100,7 +100,8 @@ pub enum HeightSelection {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TasksSection {
-    /// Tip start heights relative to the cell top, µm (DESIGN.md: 0, ±150, ±300).
+    /// Tip start heights relative to the cell top, µm (docs/DESIGN.md, "Start heights": 0, ±150,
+    /// ±300).
     pub initial_heights_um: Vec<f64>,
     /// How heights are assigned to tasks.
     pub height_selection: HeightSelection,
@@ -109,7 +110,8 @@ pub struct TasksSection {
     /// Tip start offset in x and y from the cell centre, µm. Optional, default `[0, 0]`.
     #[serde(default)]
     pub initial_offset_xy_um: [f64; 2],
-    /// A task not completed by then ends, counted at this time, s (DESIGN.md default 120).
+    /// A task not completed by then ends, counted at this time, s (default 120: docs/DESIGN.md,
+    /// "Episodes, attempts, metrics").
     pub time_limit_s: f64,
     /// Same episodes in every condition (common random numbers). Optional, default `true`.
     #[serde(default = "default_true")]

@@ -3,7 +3,7 @@
 //! The vocabulary every microassist crate shares, so that no crate defines it again:
 //!
 //! - [`Vec3`]: the project's 3-D vector (µm for positions, N for forces), camera frame
-//!   (DESIGN.md, "Frames and units").
+//!   (docs/DESIGN.md, "Frames and units").
 //! - [`check`]: the checks a configured number must pass at a boundary (file, scenario, device
 //!   config) — finite, positive, non-negative, within a range — each returning a [`BadValue`]
 //!   that names the field, so each crate wraps it into its own error with the file.

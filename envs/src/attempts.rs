@@ -1,4 +1,4 @@
-//! Attempt segmentation and classification (DESIGN.md "Episodes, attempts, metrics").
+//! Attempt segmentation and classification (docs/DESIGN.md, "Episodes, attempts, metrics").
 //!
 //! With an operator model, an attempt is one stroke cycle as the model marks it (lower → stroke →
 //! lift); contacts the model did not plan (e.g. running into the cell while moving over it) form
@@ -19,9 +19,11 @@ use crate::error::{in_range, positive};
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct AttemptThresholds {
-    /// A success needs |roll_x| over the attempt of at least this, degrees (DESIGN.md: 5°).
+    /// A success needs |roll_x| over the attempt of at least this, degrees (5°: docs/DESIGN.md,
+    /// "Episodes, attempts, metrics").
     pub min_roll_deg: f64,
-    /// A success allows off-axis rotation up to this fraction of |roll_x| (DESIGN.md: 30 %).
+    /// A success allows off-axis rotation up to this fraction of |roll_x| (30 %: docs/DESIGN.md,
+    /// "Episodes, attempts, metrics").
     pub max_off_axis_fraction: f64,
     /// Contacts separated by at least this without contact are separate episodes, s (200 ms).
     pub gap_s: f64,

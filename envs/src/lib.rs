@@ -1,6 +1,6 @@
 //! # microassist-envs
 //!
-//! The gym layer of microassist (DESIGN.md "Sensors, devices and operators" and "Episodes,
+//! The gym layer of microassist (docs/DESIGN.md, "Sensors, devices and operators" and "Episodes,
 //! attempts, metrics"): the lab's sensors (camera tracker with noise and one frame of latency,
 //! motor encoders, the microscope image a person sees, the assistance display), the input devices
 //! (joystick for condition (a), Phantom Premium 1.5 HF–class haptic device for (b)/(c)), scripted

@@ -1,4 +1,5 @@
-//! Per-task metrics (paper eq. 7 and DESIGN.md) and their aggregation as in the paper's tables.
+//! Per-task metrics (paper eq. 7 and docs/DESIGN.md, "Episodes, attempts, metrics") and their
+//! aggregation as in the paper's tables.
 
 use serde::{Deserialize, Serialize};
 

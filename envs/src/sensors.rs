@@ -23,7 +23,7 @@ pub struct Truth {
     pub cell_top_um: Vec3,
     /// Cell radius, µm.
     pub cell_radius_um: f64,
-    /// Polar-body angle θ ∈ [0, 2π) (DESIGN.md), rad.
+    /// Polar-body angle θ ∈ [0, 2π) (docs/DESIGN.md, "Frames and units"), rad.
     pub polar_body_angle_rad: f64,
     /// Injection pipette tip `P_i`, µm.
     pub tip_um: Vec3,
@@ -43,7 +43,7 @@ pub struct TrackerConfig {
     pub noise_z_um: f64,
     /// σ of the tracked polar-body angle, degrees (a ~10 µm body on a 67 µm radius at 1 px).
     pub noise_angle_deg: f64,
-    /// Frames of latency (DESIGN.md: one frame at 25 Hz, i.e. 40 ms).
+    /// Frames of latency (docs/DESIGN.md, "Camera tracker": one frame at 25 Hz, i.e. 40 ms).
     pub latency_frames: usize,
 }
 
@@ -135,7 +135,7 @@ impl CameraTracker {
     }
 }
 
-/// Motor encoders: the micromanipulators report `P_i` and `P_h` exactly (DESIGN.md).
+/// Motor encoders: the micromanipulators report `P_i` and `P_h` exactly (docs/DESIGN.md, "Motors").
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Encoders;
 
@@ -164,8 +164,8 @@ pub struct Image {
     pub polar_body_y_um: f64,
 }
 
-/// The microscope: focal plane fixed at the cell's equator at t = 0 (DESIGN.md: θ = 0 is "in
-/// focus at the equator"), plus `focus_offset_um`.
+/// The microscope: focal plane fixed at the cell's equator at t = 0 (docs/DESIGN.md, "Frames and
+/// units": θ = 0 is "in focus at the equator"), plus `focus_offset_um`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Microscope {
     /// z of the focal plane, µm.
@@ -194,11 +194,11 @@ impl Microscope {
     }
 }
 
-/// What the assistance display shows, drawn on the 2-D microscope image (paper IV-E2, DESIGN.md
-/// "Display"): `A(t)` as an arrow from the tip and `P_A(t)` as a point, both projected on the
-/// image plane, the arrow coloured by the band of ‖d‖, the ideal trajectory points with their
-/// d2 circles, the nearest highlighted. It carries no depth: a signed z is not drawn anywhere on
-/// the image, so depth reaches the person only through defocus and the force.
+/// What the assistance display shows, drawn on the 2-D microscope image (paper IV-E2,
+/// docs/DESIGN.md, "Display"): `A(t)` as an arrow from the tip and `P_A(t)` as a point, both
+/// projected on the image plane, the arrow coloured by the band of ‖d‖, the ideal trajectory points
+/// with their d2 circles, the nearest highlighted. It carries no depth: a signed z is not drawn
+/// anywhere on the image, so depth reaches the person only through defocus and the force.
 #[derive(Clone, Debug, Default, PartialEq, Serialize)]
 pub struct Display {
     /// `A(t)` in the image plane (x, y), µm; `None` when nothing is shown.

@@ -19,7 +19,8 @@ use crate::sensors::TrackerConfig;
 /// The paper's five start heights relative to the cell top, µm (V-A, Fig. 10(i)).
 pub const START_HEIGHTS_UM: [f64; 5] = [0.0, 150.0, -150.0, 300.0, -300.0];
 
-/// Polar-body start: at least this far from both targets, degrees (DESIGN.md).
+/// Polar-body start: at least this far from both targets, degrees (docs/DESIGN.md, "Episodes,
+/// attempts, metrics").
 pub const START_MARGIN_DEG: f64 = 30.0;
 
 /// RNG streams derived from a task seed, so each random element has its own sequence.
@@ -47,7 +48,8 @@ pub struct EnvConfig {
     pub haptic: HapticConfig,
     /// Attempt classification thresholds.
     pub attempts: AttemptThresholds,
-    /// The task is done when θ is within this of 0° or 180°, degrees (DESIGN.md: ±10°).
+    /// The task is done when θ is within this of 0° or 180°, degrees (±10°: docs/DESIGN.md,
+    /// "Episodes, attempts, metrics").
     pub target_tolerance_deg: f64,
 }
 

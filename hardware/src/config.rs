@@ -244,7 +244,8 @@ pub struct SessionConfig {
     pub operator: String,
     /// Input device label.
     pub device: String,
-    /// Diameter of the cell, µm. 134.59: mean of mature porcine oocytes (paper, DESIGN.md).
+    /// Diameter of the cell, µm. 134.59: mean of mature porcine oocytes (paper; docs/DESIGN.md,
+    /// "Frames and units").
     pub cell_diameter_um: f64,
 }
 

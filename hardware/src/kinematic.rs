@@ -265,7 +265,8 @@ impl KinematicTracker {
             return;
         }
         let period_s = 1.0 / self.rate_hz;
-        // One frame of latency (DESIGN.md): what arrives now was exposed a frame ago.
+        // One frame of latency (docs/DESIGN.md, "Camera tracker"): what arrives now was exposed a
+        // frame ago.
         let captured_s = (now_ns as f64 * 1e-9 - period_s - self.extra_latency_s).max(0.0);
         self.seq += 1;
         self.sample = Some(TrackerSample {
@@ -304,10 +305,11 @@ pub struct KinematicRig {
 
 impl KinematicRig {
     /// A rig with the stylus at `device_hz`, the camera at 25 Hz, manipulators at 50 Hz
-    /// (a typical USB micromanipulator position report rate), and the cell of DESIGN.md.
+    /// (a typical USB micromanipulator position report rate), and the cell of docs/DESIGN.md,
+    /// "Frames and units".
     pub fn new(script: StylusScript, device_hz: f64) -> Self {
-        // Mean porcine oocyte diameter 134.59 µm (DESIGN.md): the top is R = 67.3 µm above the
-        // centre at the origin.
+        // Mean porcine oocyte diameter 134.59 µm (docs/DESIGN.md, "Frames and units"): the top is
+        // R = 67.3 µm above the centre at the origin.
         let cell_top = Vector3::new(0.0, 0.0, 67.295);
         Self {
             haptic: KinematicHaptic {

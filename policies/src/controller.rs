@@ -143,7 +143,7 @@ impl ControllerOutput {
     }
 }
 
-/// An assistance controller (DESIGN.md, "The paper's model").
+/// An assistance controller (docs/DESIGN.md, "The paper's model").
 pub trait Controller: Send {
     /// `"a"`, `"b"`, `"c"` or `"gmm_only"`.
     fn name(&self) -> &'static str;

@@ -104,8 +104,8 @@ pub fn blend(alpha: f64, beta: f64, guidance_um: &Vec3, inference_um: &Vec3) -> 
 
 /// Eq. 6: the assistance force (N) from `A` (µm): `(f_max/d3) A` below d3, `f_max A/‖A‖` at and
 /// above (the paper's `f_max sgn A`, read as the unit vector: continuous at `‖A‖ = d3` and
-/// bounded by f_max; DESIGN.md). The result's `norm()` never exceeds `f_max`, whatever rounding
-/// does; a non-finite `A` gives zero force.
+/// bounded by f_max; docs/DESIGN.md, "Two typos in the paper"). The result's `norm()` never exceeds
+/// `f_max`, whatever rounding does; a non-finite `A` gives zero force.
 pub fn force(a_um: &Vec3, p: &AssistParams) -> Vec3 {
     if !a_um.iter().all(|c| c.is_finite()) {
         return Vec3::zeros();
@@ -137,7 +137,7 @@ pub fn clamp_norm(mut f: Vec3, max: f64) -> Vec3 {
 ///
 /// The paper writes the orange / sage-green boundary as `(d1 − d2)/2`, which for its own
 /// parameters (15 µm < d2 = 30 µm) would leave sage green empty; the midpoint `(d1 + d2)/2`
-/// (45 µm) is the reading that gives four bands (DESIGN.md).
+/// (45 µm) is the reading that gives four bands (docs/DESIGN.md, "Two typos in the paper").
 pub fn colour(norm_d_um: f64, p: &AssistParams) -> ColourBand {
     if norm_d_um >= p.d1_um {
         ColourBand::Red

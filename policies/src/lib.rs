@@ -53,7 +53,8 @@
 //!
 //! Colours: red `‖d‖ ≥ d1`, orange down to `(d1 + d2)/2`, sage green down to d2, green `≤ d2`.
 //! The paper writes the orange/sage boundary as `(d1 − d2)/2` (15 µm, below d2, which would
-//! leave sage green empty); this crate uses the midpoint `(d1 + d2)/2` = 45 µm (DESIGN.md).
+//! leave sage green empty); this crate uses the midpoint `(d1 + d2)/2` = 45 µm (docs/DESIGN.md,
+//! "Two typos in the paper").
 //!
 //! A models directory holds [`GMM_FILE`], [`LSTM_FILE`] (kind Delta, condition (c)) and
 //! [`LSTM_ABSOLUTE_FILE`] (kind Absolute, condition (b)).

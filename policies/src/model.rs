@@ -39,7 +39,8 @@ pub const LSTM_FILE: &str = "lstm.json";
 /// File name of the absolute LSTM (kind [`LstmKind::Absolute`], condition (b)).
 pub const LSTM_ABSOLUTE_FILE: &str = "lstm_absolute.json";
 
-/// Input features of both LSTM kinds (cell displacement + pipette step or position), DESIGN.md.
+/// Input features of both LSTM kinds (cell displacement + pipette step or position)
+/// (docs/DESIGN.md, "LSTMs").
 pub const LSTM_INPUT_SIZE: usize = 6;
 /// Output features of both LSTM kinds (a 3-D pipette step or position).
 pub const LSTM_OUTPUT_SIZE: usize = 3;
@@ -71,7 +72,7 @@ pub struct GmmModel {
     pub standardisation: Standardisation,
 }
 
-/// Which of the two LSTMs of DESIGN.md a model is.
+/// Which of the two LSTMs of docs/DESIGN.md, "LSTMs" a model is.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub enum LstmKind {
     /// Condition (c): in `[P_c^top(t)−P_c^top(0), ΔP_i(t−1)]`, out `ΔP_i(t)`.

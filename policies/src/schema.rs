@@ -1,4 +1,4 @@
-//! The demonstration / session-log schema (DESIGN.md, "Files").
+//! The demonstration / session-log schema (docs/DESIGN.md, "Files").
 //!
 //! One row per 40 ms sample, absolute camera-frame positions in µm. The same schema is written by
 //! the expert-demonstration recorder (`envs` + `training`), by the hardware session log

@@ -26,15 +26,15 @@ impl OocyteModel {
     }
 }
 
-/// Configuration of the simulated scene. `Default` holds DESIGN.md's values; every field is
-/// documented with its unit and where its value comes from. Internally the sim works in µm, s and
-/// µN (so a stiffness in N/m is numerically µN/µm).
+/// Configuration of the simulated scene. `Default` holds the values of docs/DESIGN.md, "Physics";
+/// every field is documented with its unit and where its value comes from. Internally the sim works
+/// in µm, s and µN (so a stiffness in N/m is numerically µN/µm).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SimConfig {
     /// Oocyte diameter including the zona pellucida, µm. Mature porcine oocytes: 134.59 ± 11.87 µm
-    /// (DESIGN.md, from the paper's specimens; swine oocytes from antral follicles, Turk. J. Vet.
-    /// Anim. Sci. 40(1)).
+    /// (docs/DESIGN.md, "Frames and units", from the paper's specimens; swine oocytes from antral
+    /// follicles, Turk. J. Vet. Anim. Sci. 40(1)).
     pub cell_diameter_um: f64,
     /// Which oocyte model to step.
     pub model: OocyteModel,
@@ -130,7 +130,7 @@ pub struct SimConfig {
     pub needle_length_um: f64,
     /// Length of the tip zone measured along the needle axis from the very end, µm: a contact
     /// whose point lies within it is a tip contact; behind it, a belly contact. Of the order of
-    /// the tip diameter (DESIGN.md); 10 µm.
+    /// the tip diameter (docs/DESIGN.md, "Physics"); 10 µm.
     pub tip_zone_um: f64,
     /// Diameter of the first polar body, µm (porcine: ≈ 10–15 µm). It is reported (position and
     /// angle) but is not a collider.

@@ -43,8 +43,8 @@ use serde::{Deserialize, Serialize};
 use crate::SimConfig;
 
 /// Which part of the needle carries a contact, mechanically. (The tip/belly *class* of a
-/// contact is the spec's label, decided by [`SimConfig::tip_zone_um`]; a contact on the shaft
-/// within the tip zone is a side contact classed as tip.)
+/// contact is the label of docs/DESIGN.md, "Physics", decided by [`SimConfig::tip_zone_um`]; a
+/// contact on the shaft within the tip zone is a side contact classed as tip.)
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum ContactSite {

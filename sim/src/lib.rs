@@ -1,6 +1,6 @@
 //! # microassist-sim
 //!
-//! The simulated microscope scene of oocyte rotation (DESIGN.md "Physics"): an oocyte held by
+//! The simulated microscope scene of oocyte rotation (docs/DESIGN.md, "Physics"): an oocyte held by
 //! suction on a holding pipette at 9 o'clock, a polar body on its surface, and a tapered glass
 //! injection pipette (tip pointing to −x) that touches it, in an overdamped culture medium.
 //! Every control tick (25 Hz) the world takes absolute targets for the injection pipette tip and

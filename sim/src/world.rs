@@ -12,7 +12,8 @@ use crate::{OocyteModel, SimConfig, SimError, Vec3, swing_twist_x};
 /// 9 o'clock on the cell surface, `(−R, 0, 0)`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SceneInit {
-    /// Polar body angle θ at the start, degrees (DESIGN.md: 0° at +y, 90° at +z, about +x).
+    /// Polar body angle θ at the start, degrees (docs/DESIGN.md, "Frames and units": 0° at +y, 90°
+    /// at +z, about +x).
     pub polar_body_angle_deg: f64,
     /// Injection pipette tip end at the start, µm, camera frame.
     pub tip_um: Vec3,

@@ -1,4 +1,4 @@
-//! The physical checks of DESIGN.md "Physics (sim)" for the rigid (default) model and the soft
+//! The physical checks of docs/DESIGN.md, "Physics" for the rigid (default) model and the soft
 //! model (and their agreement), and the contact mechanics the
 //! outcomes rest on (roll against normal force and suction, tip against belly damage).
 

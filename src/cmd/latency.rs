@@ -185,12 +185,12 @@ fn clock_overhead_ns() -> u64 {
     v[v.len() / 2]
 }
 
-/// A plausible session at 25 Hz, absolute camera frame (µm): the cell (R ≈ 67.3 µm, DESIGN.md's
-/// 134.59 µm diameter) centred at the origin with its top at z = 67.3; the tip starts 150 µm
-/// above the top, descends over 4 s to 3 µm below it with x 20 µm past the top (belly over the
-/// cell), then strokes along y (±35 µm, 3 s period); the cell top rolls a few µm with each
-/// stroke, the holding pipette drifts by less than 1 µm, and a 9 Hz tremor of 0.3 µm rides on
-/// the hand.
+/// A plausible session at 25 Hz, absolute camera frame (µm): the cell (R ≈ 67.3 µm, the 134.59 µm
+/// diameter of docs/DESIGN.md, "Frames and units") centred at the origin with its top at z = 67.3;
+/// the tip starts 150 µm above the top, descends over 4 s to 3 µm below it with x 20 µm past the
+/// top (belly over the cell), then strokes along y (±35 µm, 3 s period); the cell top rolls a few
+/// µm with each stroke, the holding pipette drifts by less than 1 µm, and a 9 Hz tremor of 0.3 µm
+/// rides on the hand.
 fn stroke_input(k: usize) -> ControllerInput {
     let t = k as f64 / CONTROL_HZ;
     let top = Vec3::new(0.0, 0.0, 67.3);

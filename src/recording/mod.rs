@@ -8,7 +8,7 @@
 //! from the task's start; every task starts at 0 so conditions can be compared side by side).
 //!
 //! Under a task's prefix `P` (camera frame, µm; `P/scene` is X = right (3 o'clock), Y = up
-//! (12 o'clock), Z = toward the objective, as DESIGN.md's frame):
+//! (12 o'clock), Z = toward the objective, as in docs/DESIGN.md, "Frames and units"):
 //!
 //! | entity | what | when |
 //! |---|---|---|

@@ -1,7 +1,7 @@
 //! The benchmark report: from plain task records to `tasks.csv`, `report.json`, `report.md` and the
 //! SVG figures (paper Figs. 6, 8, 10, 11) in a fresh output folder.
 //!
-//! Aggregation follows DESIGN.md and the paper's tables: for each condition and metric, the
+//! Aggregation (docs/DESIGN.md, "Evaluation"; the paper's tables): per condition and metric, the
 //! per-operator value is the mean over that operator's tasks (then over the model sets of the K
 //! training seeds), and the condition's `mean` is the mean of the operator means (the paper's
 //! "Average" row), with a 95 % interval over operators and training seeds (`report::interval`). The

@@ -176,7 +176,8 @@ mod tests {
     use super::*;
 
     /// The printed averages are the means of the participant rows (to the printed precision):
-    /// the aggregation DESIGN.md prescribes (per condition, the mean of the operator means).
+    /// the aggregation of docs/DESIGN.md, "Episodes, attempts, metrics" (per condition, the mean of
+    /// the operator means).
     #[test]
     fn printed_averages_are_means_of_participant_rows() {
         for table in [TABLE_I, TABLE_II, TABLE_III, TABLE_IV] {

@@ -1,5 +1,5 @@
 //! Demonstration datasets: one CSV (one row per 40 ms sample) plus a JSON sidecar per
-//! demonstration, in the schema of [`microassist_policies::schema`] (DESIGN.md, "Files").
+//! demonstration, in the schema of [`microassist_policies::schema`] (docs/DESIGN.md, "Files").
 //!
 //! Loading validates everything and refuses the first problem with `file:line:column`:
 //! missing, duplicated or unknown columns; non-numeric or non-finite values; an unknown `contact`

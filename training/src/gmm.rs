@@ -1,5 +1,5 @@
 //! The spatial model: a Gaussian mixture (linfa-clustering) over standardised
-//! `P_i(t) − P_c^top(0)` of the expert demonstrations (DESIGN.md, "GMM"). Its de-standardised
+//! `P_i(t) − P_c^top(0)` of the expert demonstrations (docs/DESIGN.md, "GMM"). Its de-standardised
 //! means are the ideal trajectory points of eq. 1.
 //!
 //! ## Fit

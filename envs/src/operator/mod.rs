@@ -1,4 +1,4 @@
-//! Scripted operators: models of people at the microscope (DESIGN.md "Scripted operators").
+//! Scripted operators: models of people at the microscope (docs/DESIGN.md, "Scripted operators").
 
 pub mod human;
 pub mod profile;

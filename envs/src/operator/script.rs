@@ -10,11 +10,11 @@
 //! force-displaying stylus ([`HandFeel`]); nothing else of the simulator's state, and nothing of
 //! which condition is being run. The same code runs whatever cues exist.
 //!
-//! Strategy (DESIGN.md, the expert's as described in the paper): find out whether the tip is above
-//! or below the focal plane, go to the cell top's height plus a clearance, move over the cell with
-//! the tip past the top, then repeat *lower onto the cell → stroke along y (rolls the cell about x)
-//! → lift → return* until the polar body is seen at 12 or 6 o'clock. One stroke cycle
-//! (lower → lift) is one attempt.
+//! Strategy (docs/DESIGN.md, "Scripted operators": the expert's, as the paper describes it): find
+//! out whether the tip is above or below the focal plane, go to the cell top's height plus a
+//! clearance, move over the cell with the tip past the top, then repeat *lower onto the cell →
+//! stroke along y (rolls the cell about x) → lift → return* until the polar body is seen at 12 or 6
+//! o'clock. One stroke cycle (lower → lift) is one attempt.
 //!
 //! Cues, in every phase:
 //! - **Depth side.** While the side is unresolved, a felt force with a clear vertical direction
