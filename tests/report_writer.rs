@@ -148,6 +148,7 @@ fn bench(tasks: Vec<TaskRecord>, figures: Figures) -> BenchData {
             scenario: "test-data".into(),
             scenario_file: "scenarios/none.toml".into(),
             scenario_sha256: "00".repeat(32),
+            assistance_sha256: "11".repeat(32),
             oocyte_model: Default::default(),
             version: "0.1.0-test".into(),
             models_sha256: BTreeMap::from([("gmm.json".to_string(), "ab".repeat(32))]),

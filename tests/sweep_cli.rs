@@ -114,6 +114,7 @@ fn sharded_tpe_rounds_merge_to_the_one_process_sweep() {
     ] {
         assert!(whole.join(f).is_file(), "{f}");
     }
+    assistance_files_deploy(&whole);
     let csv = std::fs::read_to_string(whole.join("sweep.csv")).unwrap();
     // The paper point and 6 more, over two rounds.
     assert_eq!(csv.lines().count(), 1 + 7, "{csv}");
@@ -237,4 +238,74 @@ fn the_shipped_paper_tuning_sweep_loads() {
     assert_eq!(sweep.rounds(), 6);
     assert_eq!(sweep.scenario.spec.name, "paper");
     assert_eq!(sweep.paper_values(), [0.5, 60.0, 30.0, 0.8]);
+}
+
+/// The sweep's `assistance-best.toml` is its lowest-objective point's parameters, each Pareto
+/// point has its file, and `microassist run --assistance` on the best file runs the hardware
+/// loop (sim backend) with exactly those parameters (the same hash).
+fn assistance_files_deploy(out: &Path) {
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("sweep.json")).unwrap()).unwrap();
+    let points = json["points"].as_array().unwrap();
+    let best = points
+        .iter()
+        .min_by(|a, b| {
+            let o = |p: &serde_json::Value| p["objective"].as_f64().unwrap();
+            o(a).total_cmp(&o(b))
+        })
+        .unwrap();
+    let file = out.join("assistance-best.toml");
+    let params = microassist::scenario::load_assistance(&file).unwrap();
+    let names: Vec<String> = json["parameters"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|k| k.as_str().unwrap().to_string())
+        .collect();
+    let values = best["point"]["values"].as_array().unwrap();
+    for (k, v) in names.iter().zip(values) {
+        let v = v.as_f64().unwrap();
+        match k.as_str() {
+            "d1_um" => assert_eq!(params.d1_um, v),
+            "f_max_n" => assert_eq!(params.f_max_n, v),
+            _ => {}
+        }
+    }
+    let pareto: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("pareto.json")).unwrap()).unwrap();
+    for f in pareto["front"].as_array().unwrap() {
+        let n = f["point"].as_u64().unwrap();
+        let p =
+            microassist::scenario::load_assistance(&out.join(format!("assistance/point-{n}.toml")))
+                .unwrap();
+        assert_eq!(p.d1_um, f["parameters"]["d1_um"].as_f64().unwrap());
+    }
+    // The rig's ceiling is 1.0 N: a best point above it is refused before any motion, else
+    // the loop runs with the file's parameters.
+    let o = run(
+        &[
+            "run",
+            "--duration",
+            "0.5",
+            "--speed",
+            "5",
+            "--json",
+            "--no-realtime",
+        ],
+        &[("--assistance", &file)],
+    );
+    if params.f_max_n > 1.0 {
+        assert!(!o.status.success());
+        assert!(
+            String::from_utf8_lossy(&o.stderr).contains("exceeds what this rig allows"),
+            "{}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+    } else {
+        let o = ok(o);
+        let r: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        assert_eq!(r["assistance"]["sha256"], params.sha256().as_str());
+        assert_eq!(r["assistance"]["params"]["f_max_n"], params.f_max_n);
+        assert!(r["max_force_n"].as_f64().unwrap() <= params.f_max_n);
+    }
 }

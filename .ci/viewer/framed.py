@@ -2,7 +2,7 @@
 view framed on the cell.
 
 The cell is found by its colour: the zona's wireframe is drawn unlit in ZONA
-(src/recording/mod.rs). The largest connected patch of that colour is the cell; the view is
+(io/src/recording/mod.rs). The largest connected patch of that colour is the cell; the view is
 framed when that patch spans at least MIN_SPAN of the picture's height (the whole-workspace view
 rerun picks without a blueprint camera shows the cell at ~4 % of the height, the framed one at
 ~25-35 %), and it is not cut by the picture's edge.
@@ -17,7 +17,7 @@ from collections import deque
 import numpy as np
 from PIL import Image
 
-ZONA = np.array([170, 190, 230])  # RGB of ZONA in src/recording/mod.rs
+ZONA = np.array([170, 190, 230])  # RGB of ZONA in io/src/recording/mod.rs
 TOLERANCE = 20  # per channel: anti-aliasing of the wireframe lines
 MIN_SPAN = 0.12  # of the picture's height
 MIN_DISTINCT_COLOURS = 64  # a blank or single-colour picture has a handful

@@ -718,6 +718,79 @@ fn line_column(source: &str, offset: usize) -> (usize, usize) {
 /// Deserializes the document, naming the offending key of any error by serde_path_to_error's
 /// path and locating it by toml's span.
 fn parse_spec(source: &str, origin: &str) -> Result<ScenarioSpec, ScenarioError> {
+    parse_document(source, origin)
+}
+
+/// A deployable assistance-parameter file: an `[assistance]` table with every key of
+/// [`AssistParams`] (`d1_um`, `d2_um`, `beta`, `f_max_n`, `d3_um`), unknown keys refused. A
+/// scenario file is one too (its other tables are not read), and so is what `sweep` writes for
+/// its best and Pareto points (`assistance-best.toml`, `assistance/`). `microassist run
+/// --assistance`, the Python envs' `assistance=` and a scenario's own table all load through
+/// here, so the parameters a sweep tunes are the ones the rig runs.
+#[derive(Deserialize)]
+struct AssistanceDocument {
+    assistance: AssistParams,
+}
+
+/// The `[assistance]` table of `source` (named `origin` in errors), validated: an error names
+/// the file, line, column and key (`assistance.f_max_n`).
+pub fn assistance_from_toml_str(source: &str, origin: &str) -> Result<AssistParams, ScenarioError> {
+    let doc: AssistanceDocument = parse_document(source, origin)?;
+    if let Err(e) = doc.assistance.validate() {
+        let (key, message) = match e {
+            PolicyError::InvalidParams(b) => (format!("assistance.{}", b.field), b.reason),
+            other => ("assistance".to_string(), other.to_string()),
+        };
+        let offset = span_of_key(source, &key).map_or(0, |s| s.start);
+        let (line, column) = line_column(source, offset);
+        return Err(ScenarioError::Invalid {
+            origin: origin.to_string(),
+            line,
+            column,
+            key,
+            message,
+        });
+    }
+    Ok(doc.assistance)
+}
+
+/// [`assistance_from_toml_str`] of the file at `path`.
+pub fn load_assistance(path: &Path) -> Result<AssistParams, ScenarioError> {
+    let source = std::fs::read_to_string(path).map_err(|source| ScenarioError::Read {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    assistance_from_toml_str(&source, &path.display().to_string())
+}
+
+/// An assistance file's text for `params`: `header` as `#` comment lines, then the
+/// `[assistance]` table and the parameters' hash ([`AssistParams::sha256`]) as a comment.
+/// [`assistance_from_toml_str`] reads it back to the same parameters, bit for bit.
+pub fn assistance_toml(params: &AssistParams, header: &str) -> String {
+    let mut s = String::new();
+    for line in header.lines() {
+        s.push_str("# ");
+        s.push_str(line);
+        s.push('\n');
+    }
+    // `{:?}` of an f64 is its shortest round-trip text, always with a decimal point or exponent.
+    s.push_str(&format!(
+        "# assistance_sha256 = {}\n[assistance]\nd1_um = {:?}\nd2_um = {:?}\nbeta = {:?}\nf_max_n = {:?}\nd3_um = {:?}\n",
+        params.sha256(),
+        params.d1_um,
+        params.d2_um,
+        params.beta,
+        params.f_max_n,
+        params.d3_um
+    ));
+    s
+}
+
+/// `source` deserialised as `T`; an error names `origin`, the line, column and dotted key.
+fn parse_document<T: serde::de::DeserializeOwned>(
+    source: &str,
+    origin: &str,
+) -> Result<T, ScenarioError> {
     let invalid = |key: String, error: &toml::de::Error| {
         let (line, column) = line_column(source, error.span().map_or(0, |s| s.start));
         ScenarioError::Invalid {

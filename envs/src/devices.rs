@@ -265,12 +265,7 @@ impl HapticStylus {
     /// zero if not finite.
     pub fn applied_force_n(&self, force_n: &Vec3) -> Vec3 {
         if force_n.iter().all(|v| v.is_finite()) {
-            let n = force_n.norm();
-            if n > self.cfg.force_limit_n {
-                force_n * (self.cfg.force_limit_n / n)
-            } else {
-                *force_n
-            }
+            microassist_policies::equations::clamp_norm(*force_n, self.cfg.force_limit_n)
         } else {
             Vec3::zeros()
         }

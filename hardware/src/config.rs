@@ -171,8 +171,11 @@ impl Default for RealtimeConfig {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct LimitsConfig {
-    /// Largest force ever sent to the hand, N. 1.0: above the paper's f_max = 0.8 N so a healthy
-    /// controller is never shaped by it, below the Phantom Premium's 1.4 N continuous force.
+    /// Largest force ever sent to the hand, N: the rig's ceiling. The loop refuses to start with
+    /// a controller whose f_max is above it (`HardwareError::ForceAboveCeiling`), and clamps
+    /// every tick's force to it as the last guard. 1.0: above the paper's f_max = 0.8 N so a
+    /// healthy controller is never shaped by it, below the Phantom Premium's 1.4 N continuous
+    /// force.
     pub force_clamp_n: f64,
     /// Largest force change per second, N/s. 25: the controller may legitimately go from 0 to
     /// f_max = 0.8 N within one 40 ms tick (20 N/s); faster changes are kicks.

@@ -131,4 +131,18 @@ pub enum HardwareError {
     /// A setup step found the rig unusable (e.g. the device's force is below the clamp).
     #[error("{0}")]
     Setup(String),
+    /// The controller's f_max is above the force this rig allows (`limits.force_clamp_n`, or
+    /// the haptic device's own maximum where that is lower): refused before any motion, since
+    /// the rig's ceiling would silently reshape every saturated force of eq. 6.
+    #[error(
+        "the assistance's f_max_n = {f_max_n} N exceeds what this rig allows ({ceiling_n} N: \
+         limits.force_clamp_n, capped by the haptic device's maximum); lower f_max_n in the \
+         assistance file or raise limits.force_clamp_n in hardware.toml"
+    )]
+    ForceAboveCeiling {
+        /// The controller's f_max, N.
+        f_max_n: f64,
+        /// The rig's ceiling, N.
+        ceiling_n: f64,
+    },
 }

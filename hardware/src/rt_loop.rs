@@ -33,6 +33,7 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
+use microassist_policies::equations::clamp_norm;
 use microassist_policies::{Controller, ControllerInput};
 use nalgebra::Vector3;
 
@@ -147,36 +148,6 @@ fn finite3(v: &Vector3<f64>) -> bool {
     v.iter().all(|x| x.is_finite())
 }
 
-/// Scales `v` down to norm `max` if it is longer. The norm is taken of `v` divided by its largest
-/// component, so huge finite vectors (1e300 N) scale correctly instead of overflowing to an
-/// infinite norm. Rounding can leave `‖v · max/‖v‖‖` one ulp above `max` (0.6000000000000001 N
-/// happens); shave until it is not. A vector with a NaN or infinite component comes back
-/// non-finite, for the caller to refuse.
-fn clamp_norm(v: Vector3<f64>, max: f64) -> Vector3<f64> {
-    let m = v.amax();
-    if m == 0.0 || !m.is_finite() {
-        return v;
-    }
-    let unit = v / m;
-    let n = unit.norm();
-    // The direct norm where it is finite (the scaled one can round below it).
-    let norm = match v.norm() {
-        direct if direct.is_finite() => direct,
-        _ => n * m,
-    };
-    if norm.is_nan() || norm <= max {
-        return v;
-    }
-    let mut out = unit * (max / n);
-    for _ in 0..8 {
-        if out.norm() <= max {
-            break;
-        }
-        out *= 1.0 - f64::EPSILON;
-    }
-    out
-}
-
 /// The loop. Build it with [`RtLoop::new`], drive it with [`RtLoop::run_ticks`],
 /// [`RtLoop::run_for`] or [`RtLoop::step_period`], end it with [`RtLoop::shutdown`] (dropping it
 /// also zeroes the force, best effort).
@@ -272,11 +243,20 @@ impl<C: Clock, R: Rig> RtLoop<C, R> {
                 )));
             }
         }
+        let ceiling_n = cfg.limits.force_clamp_n.min(caps.max_force_n);
+        if let Some(p) = controller.params()
+            && p.f_max_n > ceiling_n
+        {
+            return Err(HardwareError::ForceAboveCeiling {
+                f_max_n: p.f_max_n,
+                ceiling_n,
+            });
+        }
         let w = &cfg.watchdog;
         let period_ns = (1e9 / cfg.timing.device_hz).round() as u64;
         let periods_per_tick = cfg.periods_per_tick();
         Ok(Self {
-            clamp_n: cfg.limits.force_clamp_n.min(caps.max_force_n),
+            clamp_n: ceiling_n,
             caps,
             period_ns,
             tick_period_ns: period_ns * periods_per_tick,
@@ -925,39 +905,5 @@ impl<C: Clock, R: Rig> Drop for RtLoop<C, R> {
     fn drop(&mut self) {
         // Best effort on every path out (early return, panic unwinding): zero the force.
         let _ = self.close_inner();
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn clamp_norm_never_exceeds_the_bound() {
-        // The case the soak found, and a sweep of awkward magnitudes.
-        for (i, max) in [0.6, 0.8, 1.0, 0.1, 1.4].into_iter().enumerate() {
-            for k in 0..1000 {
-                let a = (k as f64 * 0.37 + i as f64).sin() * 3.0;
-                let v = Vector3::new(a, 1.0 - a, 0.3 * a + 0.01);
-                assert!(clamp_norm(v, max).norm() <= max);
-            }
-        }
-        let v = Vector3::new(0.1, 0.2, 0.0);
-        assert_eq!(clamp_norm(v, 1.0), v);
-        // Huge finite vectors keep their direction instead of overflowing the norm.
-        let h = clamp_norm(Vector3::new(f64::MAX, -f64::MAX, 0.0), 1.0);
-        assert!(h.norm() <= 1.0 && h.norm() > 1.0 - 1e-12, "{h:?}");
-        assert!((h.x + h.y).abs() < 1e-12 && h.x > 0.0, "{h:?}");
-        // Non-finite vectors come back non-finite, for the caller to refuse.
-        assert!(
-            !clamp_norm(Vector3::new(f64::NAN, 0.0, 1.0), 1.0)
-                .x
-                .is_finite()
-        );
-        assert!(
-            !clamp_norm(Vector3::new(f64::INFINITY, 0.0, 1.0), 1.0)
-                .x
-                .is_finite()
-        );
     }
 }

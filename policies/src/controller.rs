@@ -196,6 +196,17 @@ impl Default for AssistParams {
 }
 
 impl AssistParams {
+    /// SHA-256 (hex) of the parameters' canonical JSON (`{"d1_um":…,"d2_um":…,"beta":…,
+    /// "f_max_n":…,"d3_um":…}`, shortest round-trip floats): the name under which a sweep's
+    /// point, the assistance file it writes, a report and a hardware run refer to the same
+    /// parameters, whatever the file's layout or comments.
+    pub fn sha256(&self) -> String {
+        use sha2::{Digest, Sha256};
+        // Serialising five f64 fields cannot fail; an empty text would still hash.
+        let json = serde_json::to_string(self).unwrap_or_default();
+        hex::encode(Sha256::digest(json.as_bytes()))
+    }
+
     /// All finite and positive, `d2 < d1`; the error names the field.
     pub fn validate(&self) -> Result<(), PolicyError> {
         check::positive("d1_um", self.d1_um)?;

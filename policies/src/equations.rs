@@ -119,15 +119,41 @@ pub fn force(a_um: &Vec3, p: &AssistParams) -> Vec3 {
     clamp_norm(f, p.f_max_n)
 }
 
-/// Scales `f` so that its (plain) `norm()` is at most `max` — guards the last ulp of eq. 6 (and
-/// of any force clamped to `f_max`). `f` must be finite.
-pub fn clamp_norm(mut f: Vec3, max: f64) -> Vec3 {
-    let n = f.norm();
-    if n > max {
-        f *= max / n;
+/// Scales `v` so that its (plain) `norm()` is at most `max`: the one force clamp of every layer
+/// (eq. 6's last ulp, the device's limit in envs, the rig's ceiling in the hardware loop).
+///
+/// A finite norm scales by `max/‖v‖` and, where rounding leaves the result one ulp above `max`
+/// (0.6000000000000001 N happens), shaves it. A huge finite vector whose norm overflows (1e300
+/// N) is scaled through its largest component instead of to zero or infinity. A vector with a
+/// NaN or infinite component comes back non-finite, for the caller to refuse.
+pub fn clamp_norm(v: Vec3, max: f64) -> Vec3 {
+    let n = v.norm();
+    if n.is_finite() {
+        if n <= max {
+            return v;
+        }
+        let mut f = v * (max / n);
         if f.norm() > max {
             f *= 1.0 - 4.0 * f64::EPSILON;
         }
+        return shave(f, max);
+    }
+    let m = v.amax();
+    if m == 0.0 || !m.is_finite() || v.iter().any(|c| !c.is_finite()) {
+        return v;
+    }
+    let unit = v / m;
+    shave(unit * (max / unit.norm()), max)
+}
+
+/// `f` shaved by an ulp at a time until its norm is at most `max` (at most 8 times; one is the
+/// most a scaled vector has needed).
+fn shave(mut f: Vec3, max: f64) -> Vec3 {
+    for _ in 0..8 {
+        if f.norm() <= max {
+            break;
+        }
+        f *= 1.0 - f64::EPSILON;
     }
     f
 }
@@ -293,5 +319,30 @@ mod tests {
         assert_eq!(colour(0.0, &p), ColourBand::Green);
         // The paper's literal (d1 − d2)/2 = 15 µm would make 20 µm sage green; it is green here.
         assert_eq!(colour(20.0, &p), ColourBand::Green);
+    }
+
+    #[test]
+    fn clamp_norm_never_exceeds_the_bound() {
+        // The case the soak found, and a sweep of awkward magnitudes.
+        for (i, max) in [0.6, 0.8, 1.0, 0.1, 1.4].into_iter().enumerate() {
+            for k in 0..1000 {
+                let a = (k as f64 * 0.37 + i as f64).sin() * 3.0;
+                let v = Vec3::new(a, 1.0 - a, 0.3 * a + 0.01);
+                assert!(clamp_norm(v, max).norm() <= max);
+            }
+        }
+        let v = Vec3::new(0.1, 0.2, 0.0);
+        assert_eq!(clamp_norm(v, 1.0), v);
+        // Huge finite vectors keep their direction instead of overflowing the norm.
+        let h = clamp_norm(Vec3::new(f64::MAX, -f64::MAX, 0.0), 1.0);
+        assert!(h.norm() <= 1.0 && h.norm() > 1.0 - 1e-12, "{h:?}");
+        assert!((h.x + h.y).abs() < 1e-12 && h.x > 0.0, "{h:?}");
+        // Non-finite vectors come back non-finite, for the caller to refuse.
+        assert!(!clamp_norm(Vec3::new(f64::NAN, 0.0, 1.0), 1.0).x.is_finite());
+        assert!(
+            !clamp_norm(Vec3::new(f64::INFINITY, 0.0, 1.0), 1.0)
+                .x
+                .is_finite()
+        );
     }
 }

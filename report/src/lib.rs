@@ -154,6 +154,11 @@ pub struct Provenance {
     pub scenario_file: String,
     /// SHA-256 of the scenario file, hex.
     pub scenario_sha256: String,
+    /// SHA-256 of the assistance parameters the assisted conditions ran with
+    /// (`AssistParams::sha256` of the scenario's `[assistance]` table): the hash a sweep's
+    /// assistance file and `microassist run --assistance` print for the same parameters.
+    #[serde(default)]
+    pub assistance_sha256: String,
     /// The sim's oocyte model every task ran on (`rigid` or `soft`); reports written before the
     /// field existed were all rigid.
     #[serde(default)]

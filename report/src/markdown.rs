@@ -72,10 +72,11 @@ pub(crate) fn render(
     let _ = writeln!(md, "# Benchmark report: {}\n", p.scenario);
     let _ = writeln!(
         md,
-        "Scenario `{}` (SHA-256 `{}`), seed {}, microassist {}, oocyte model `{}`. {} episodes \
-         in {:.1} s wall time, {:.1} s simulated.\n",
+        "Scenario `{}` (SHA-256 `{}`), assistance parameters SHA-256 `{}`, seed {}, microassist \
+         {}, oocyte model `{}`. {} episodes in {:.1} s wall time, {:.1} s simulated.\n",
         p.scenario_file,
         p.scenario_sha256,
+        p.assistance_sha256,
         p.seed,
         p.version,
         p.oocyte_model.name(),

@@ -12,6 +12,7 @@ use std::time::Duration;
 
 use anyhow::{Context, bail};
 use clap::{Args, ValueEnum};
+use microassist::scenario::load_assistance;
 use microassist_envs::{default_operators, find_operator};
 use microassist_hardware::bridge::BridgeRig;
 use microassist_hardware::config::Scheduling;
@@ -47,6 +48,12 @@ pub struct RunArgs {
     /// Directory of trained models (gmm.json, lstm.json); default: untrained synthetic models.
     #[arg(long)]
     pub models: Option<PathBuf>,
+    /// Assistance parameters (d1, d2, β, f_max, d3): a file with an `[assistance]` table, as
+    /// `sweep` writes for its best and Pareto points, or a scenario file; default: the paper's
+    /// values. Refused before any motion when its f_max is above the rig's
+    /// `limits.force_clamp_n`.
+    #[arg(long, value_name = "FILE")]
+    pub assistance: Option<PathBuf>,
     /// Loop time to run, s.
     #[arg(long, default_value_t = 10.0)]
     pub duration: f64,
@@ -83,6 +90,8 @@ struct Report {
     backend: &'static str,
     controller: &'static str,
     models: String,
+    /// The assistance parameters the controller ran with, and where they came from.
+    assistance: AssistanceUsed,
     clock: String,
     duration_s: f64,
     /// The run ended on SIGINT/SIGTERM before `duration_s` (force zeroed, log closed).
@@ -106,7 +115,36 @@ struct Report {
     wall_s: f64,
 }
 
-fn controller(models: &Option<PathBuf>) -> anyhow::Result<(Box<dyn Controller>, String)> {
+/// The assistance parameters of a run: the values, their hash ([`AssistParams::sha256`], the
+/// same a sweep's point and a report carry) and the file they came from.
+#[derive(Debug, Serialize)]
+struct AssistanceUsed {
+    source: String,
+    sha256: String,
+    params: AssistParams,
+}
+
+/// `--assistance FILE` (validated, errors naming the file, line and key), or the paper's values.
+fn assistance(path: &Option<PathBuf>) -> anyhow::Result<AssistanceUsed> {
+    let (params, source) = match path {
+        Some(p) => (load_assistance(p)?, p.display().to_string()),
+        None => (
+            AssistParams::default(),
+            "the paper's values (default)".to_owned(),
+        ),
+    };
+    Ok(AssistanceUsed {
+        source,
+        sha256: params.sha256(),
+        params,
+    })
+}
+
+/// Controller (c) over `models` (or synthetic ones) with `params`, and what the models are.
+fn controller(
+    models: &Option<PathBuf>,
+    params: &AssistParams,
+) -> anyhow::Result<(Box<dyn Controller>, String)> {
     let (set, what) = match models {
         Some(dir) => (
             ModelSet::load(dir)
@@ -120,8 +158,7 @@ fn controller(models: &Option<PathBuf>) -> anyhow::Result<(Box<dyn Controller>, 
                 .to_owned(),
         ),
     };
-    let c = GmmLstm::new(set.gmm, set.lstm, AssistParams::default())
-        .context("building controller (c)")?;
+    let c = GmmLstm::new(set.gmm, set.lstm, params.clone()).context("building controller (c)")?;
     Ok((Box::new(c), what))
 }
 
@@ -130,15 +167,22 @@ fn controller(models: &Option<PathBuf>) -> anyhow::Result<(Box<dyn Controller>, 
 pub fn run(args: RunArgs) -> anyhow::Result<()> {
     let mut cfg = load_config(&args)?;
     check_args(&args)?;
-    let (c, models) = controller(&args.models)?;
-    let log = open_log(&args, &cfg, &models)?;
+    let assistance = assistance(&args.assistance)?;
+    let (c, models) = controller(&args.models, &assistance.params)?;
+    let log = open_log(&args, &cfg, &models, &assistance)?;
     let duration = Duration::from_secs_f64(args.duration);
     let wall = std::time::Instant::now();
     let outcome = match args.backend {
         Backend::Sim => run_sim(&args, &cfg, c, log, duration)?,
         Backend::Bridge => run_bridge(&args, &mut cfg, c, log, duration)?,
     };
-    let report = Report::new(&args, models, outcome, wall.elapsed().as_secs_f64());
+    let report = Report::new(
+        &args,
+        models,
+        assistance,
+        outcome,
+        wall.elapsed().as_secs_f64(),
+    );
     if args.json {
         println!("{}", serde_json::to_string_pretty(&report)?);
     } else {
@@ -188,15 +232,18 @@ fn open_log(
     args: &RunArgs,
     cfg: &HardwareConfig,
     models: &str,
+    assistance: &AssistanceUsed,
 ) -> anyhow::Result<Option<SessionLog>> {
     let Some(p) = &args.log else {
         return Ok(None);
     };
     let provenance = format!(
-        "microassist {} run --backend {:?}; controller c; models {models}; sim seed {} (first \
-         task), initial height {} um",
+        "microassist {} run --backend {:?}; controller c; models {models}; assistance {} \
+         (sha256 {}); sim seed {} (first task), initial height {} um",
         env!("CARGO_PKG_VERSION"),
         args.backend,
+        assistance.source,
+        assistance.sha256,
         args.seed,
         args.initial_height_um
     );
@@ -296,7 +343,13 @@ fn run_bridge(
 }
 
 impl Report {
-    fn new(args: &RunArgs, models: String, outcome: Outcome, wall_s: f64) -> Self {
+    fn new(
+        args: &RunArgs,
+        models: String,
+        assistance: AssistanceUsed,
+        outcome: Outcome,
+        wall_s: f64,
+    ) -> Self {
         let Outcome {
             stats,
             realtime,
@@ -311,6 +364,7 @@ impl Report {
             },
             controller: "c",
             models,
+            assistance,
             clock,
             duration_s: args.duration,
             stopped_by_signal: stats.stopped,
@@ -336,12 +390,20 @@ impl Report {
 fn print_text(report: &Report) {
     let l = &report.loop_stats;
     println!(
-        "run: backend {} controller (c), models {}\n  loop thread: {}\n  clock {}, {} s{}: \
+        "run: backend {} controller (c), models {}\n  assistance {} (sha256 {}): d1 {} µm, d2 {} \
+         µm, β {}, f_max {} N, d3 {} µm\n  loop thread: {}\n  clock {}, {} s{}: \
          ticks {}, overruns {}, late periods {}, skipped periods {}\n  wake-up lateness \
          p50 {} p99 {} p99.9 {} max {} µs; work per period p99 {} max {} µs (tick max {} \
          µs, CPU max {} µs)\n  watchdog trips {}, max force {:.3} N, faults {:?}",
         report.backend,
         report.models,
+        report.assistance.source,
+        &report.assistance.sha256[..12],
+        report.assistance.params.d1_um,
+        report.assistance.params.d2_um,
+        report.assistance.params.beta,
+        report.assistance.params.f_max_n,
+        report.assistance.params.d3_um,
         report.realtime.summary(),
         report.clock,
         report.duration_s,
@@ -383,4 +445,134 @@ fn drive<C: Clock, R: Rig>(
     inspect(&l);
     let stats = l.shutdown()?;
     Ok((stats, rt))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use microassist_hardware::HardwareError;
+    use microassist_policies::equations;
+    use microassist_policies::{ControllerInput, Vec3};
+
+    /// Not the paper's values in any key: f_max well below 0.8 N, d3 and the α ramp moved.
+    const FILE: &str = "# a sweep's point\n[assistance]\nd1_um = 90.0\nd2_um = 20.0\nbeta = \
+                        0.9\nf_max_n = 0.3\nd3_um = 25.0\n";
+
+    fn write(text: &str) -> (tempfile::TempDir, PathBuf) {
+        let d = tempfile::tempdir().unwrap();
+        let p = d.path().join("assistance.toml");
+        std::fs::write(&p, text).unwrap();
+        (d, p)
+    }
+
+    fn cfg() -> HardwareConfig {
+        let mut cfg = HardwareConfig::default();
+        cfg.timing.device_hz = 250.0;
+        cfg.watchdog.device_periods = 50.0;
+        cfg.watchdog.tracker_periods = 5.0;
+        cfg.watchdog.manipulator_periods = 5.0;
+        cfg.watchdog.max_loop_stall_ms = 200.0;
+        cfg.limits.enable_ramp_s = 0.2;
+        cfg
+    }
+
+    /// The loop on the sim backend for `secs` of accelerated time with controller (c) built
+    /// from `file` (`None`: the paper's values); its largest force, N.
+    fn max_force(file: Option<&PathBuf>, secs: u64) -> f64 {
+        let cfg = cfg();
+        let used = assistance(&file.cloned()).unwrap();
+        let (c, _) = controller(&None, &used.params).unwrap();
+        let op = find_operator(&default_operators(), "A").unwrap();
+        let rig = SimRig::new(op, 150.0, 3, 25.0, 250.0, cfg.mapping.um_per_mm).unwrap();
+        let mut l = RtLoop::new(&cfg, AcceleratedClock::new(10.0), rig, c, None).unwrap();
+        l.run_for(Duration::from_secs(secs));
+        l.shutdown().unwrap().max_force_n
+    }
+
+    /// `run --assistance F` on the sim backend: the loop's force never exceeds F's f_max (0.3
+    /// N), where the same run with the paper's values goes past it; and the controller blends
+    /// with F's d1, d2, β and saturates at F's d3 (eqs. 3, 4, 6 by hand).
+    #[test]
+    fn the_loop_runs_the_assistance_file_it_is_given() {
+        let (_d, path) = write(FILE);
+        let used = assistance(&Some(path.clone())).unwrap();
+        assert_eq!(
+            used.params,
+            AssistParams {
+                d1_um: 90.0,
+                d2_um: 20.0,
+                beta: 0.9,
+                f_max_n: 0.3,
+                d3_um: 25.0
+            }
+        );
+        assert_eq!(used.sha256, used.params.sha256());
+
+        let with_file = max_force(Some(&path), 4);
+        let paper = max_force(None, 4);
+        assert!(with_file > 0.0 && with_file <= 0.3, "{with_file}");
+        assert!(
+            paper > 0.3,
+            "the paper's f_max would reach past 0.3 N: {paper}"
+        );
+
+        // The blend: one step of (c) from the file, against eqs. 3, 4 and 6 with its values.
+        let (mut c, _) = controller(&None, &used.params).unwrap();
+        let first = ControllerInput {
+            t_s: 0.0,
+            cell_top_um: Vec3::new(0.0, 0.0, 67.5),
+            pipette_um: Vec3::new(120.0, 0.0, 150.0),
+            holding_um: Vec3::new(-200.0, 0.0, 0.0),
+        };
+        c.reset(&first);
+        let next = ControllerInput {
+            t_s: 0.04,
+            pipette_um: Vec3::new(118.0, 0.0, 149.0),
+            ..first
+        };
+        let out = c.step(&next);
+        let d = out.d_um.unwrap();
+        let alpha = out.alpha.unwrap();
+        assert_eq!(alpha, equations::alpha(d.norm(), &used.params));
+        assert_eq!(
+            out.force_n,
+            equations::force(&out.assistance_um, &used.params)
+        );
+        assert!(out.force_n.norm() <= 0.3);
+    }
+
+    /// An f_max above the rig's ceiling (`limits.force_clamp_n`) is refused when the loop is
+    /// built, before any motion, naming both values.
+    #[test]
+    fn an_f_max_above_the_rigs_ceiling_is_refused() {
+        let (_d, path) = write(&FILE.replace("f_max_n = 0.3", "f_max_n = 1.2"));
+        let used = assistance(&Some(path)).unwrap();
+        let (c, _) = controller(&None, &used.params).unwrap();
+        let cfg = cfg();
+        let op = find_operator(&default_operators(), "A").unwrap();
+        let rig = SimRig::new(op, 150.0, 3, 25.0, 250.0, cfg.mapping.um_per_mm).unwrap();
+        let Err(e) = RtLoop::new(&cfg, AcceleratedClock::new(1.0), rig, c, None) else {
+            panic!("an f_max of 1.2 N above the 1.0 N ceiling was accepted");
+        };
+        assert!(
+            matches!(e, HardwareError::ForceAboveCeiling { f_max_n, ceiling_n }
+                if f_max_n == 1.2 && ceiling_n == 1.0),
+            "{e}"
+        );
+        assert!(e.to_string().contains("f_max_n = 1.2"), "{e}");
+    }
+
+    /// A bad file is refused with its file, line and key.
+    #[test]
+    fn a_bad_assistance_file_names_its_line_and_key() {
+        let (_d, path) = write(&FILE.replace("beta = 0.9", "beta = -0.9"));
+        let e = assistance(&Some(path.clone())).unwrap_err().to_string();
+        assert!(
+            e.contains(&format!("{}:5:", path.display())) && e.contains("assistance.beta"),
+            "{e}"
+        );
+        let (_d, path) = write("[assistance]\nd1_um = 60.0\n");
+        let e = assistance(&Some(path)).unwrap_err().to_string();
+        assert!(e.contains("missing field"), "{e}");
+    }
 }

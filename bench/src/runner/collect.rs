@@ -73,6 +73,7 @@ pub fn collect(
             scenario: scenario.spec.name.clone(),
             scenario_file: scenario.origin().to_string(),
             scenario_sha256: scenario.sha256(),
+            assistance_sha256: scenario.spec.assistance.sha256(),
             oocyte_model: scenario.spec.cell.model,
             version: env!("CARGO_PKG_VERSION").to_string(),
             models_sha256: Provenance::first_set_hashes(&model_sets),

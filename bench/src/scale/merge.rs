@@ -483,6 +483,7 @@ fn merge_bench(
             scenario: scenario.spec.name.clone(),
             scenario_file: p0.scenario_file.clone(),
             scenario_sha256: p0.scenario_sha256.clone(),
+            assistance_sha256: scenario.spec.assistance.sha256(),
             oocyte_model: scenario.spec.cell.model,
             version: p0.microassist_version.clone(),
             models_sha256: Provenance::first_set_hashes(&p0.models),

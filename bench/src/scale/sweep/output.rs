@@ -528,7 +528,8 @@ pub fn write_sweep(
         points: points.to_vec(),
     };
     let fig = figure(points).map_err(|e| std::io::Error::other(format!("fig_pareto.svg: {e}")))?;
-    let files: Vec<(&str, String, &str)> = vec![
+    let assistance = assistance_files(sweep, points, &p)?;
+    let mut files: Vec<(String, String, String)> = vec![
         (
             "sweep.json",
             serde_json::to_string_pretty(&json).map_err(std::io::Error::other)? + "\n",
@@ -546,13 +547,17 @@ pub fn write_sweep(
             markdown(sweep, points, &p),
             "what dominates the paper's parameters",
         ),
-    ];
+    ]
+    .into_iter()
+    .map(|(n, t, w)| (n.to_string(), t, w.to_string()))
+    .collect();
+    files.extend(assistance);
     if microassist_core::output::is_occupied(out)? {
         return Err(std::io::Error::other(microassist_core::output::refusal(
             out,
         )));
     }
-    std::fs::create_dir_all(out)?;
+    std::fs::create_dir_all(out.join(ASSISTANCE_DIR))?;
     let mut written = Vec::new();
     for (name, text, what) in files {
         let path: PathBuf = out.join(name);
@@ -561,12 +566,83 @@ pub fn write_sweep(
             .create_new(true)
             .open(&path)?;
         f.write_all(text.as_bytes())?;
-        written.push(WrittenFile {
-            path,
-            what: what.into(),
-        });
+        written.push(WrittenFile { path, what });
     }
     Ok(written)
+}
+
+/// The folder of a sweep's output that holds one assistance file per Pareto point.
+pub const ASSISTANCE_DIR: &str = "assistance";
+
+/// The file of the point with the lowest weighted objective.
+pub const BEST_ASSISTANCE_FILE: &str = "assistance-best.toml";
+
+/// The deployable assistance files ([`crate::scenario::assistance_toml`]) of the best point
+/// (lowest weighted objective) and of every Pareto point (`assistance/point-N.toml`): what
+/// `microassist run --assistance`, the Python envs' `assistance=` and a scenario's
+/// `[assistance]` table take, each naming its point, the sweep and the scenario by hash.
+fn assistance_files(
+    sweep: &Sweep,
+    points: &[Evaluated],
+    p: &ParetoJson,
+) -> Result<Vec<(String, String, String)>, std::io::Error> {
+    let text = |e: &Evaluated, what: &str| -> Result<String, std::io::Error> {
+        let params = sweep
+            .assist_params(&e.point.values)
+            .map_err(std::io::Error::other)?;
+        let mut header = format!(
+            "{what}: point {} of sweep `{}` (sweep file sha256 {}, scenario sha256 {}), \
+             condition {}; objective {:.6}.\nmicroassist run --assistance FILE; Python: \
+             gymnasium.make(..., assistance=\"FILE\").",
+            e.point.index,
+            sweep.spec.name,
+            crate::scale::sha256_hex(&sweep.source),
+            sweep.scenario.sha256(),
+            sweep.conditions[0].name(),
+            e.objective,
+        );
+        let other: Vec<String> = sweep
+            .parameters
+            .iter()
+            .zip(&e.point.values)
+            .filter(|(q, _)| !matches!(q.target, super::Target::Assist(_)))
+            .map(|(q, v)| format!("{} = {v}", q.key))
+            .collect();
+        if !other.is_empty() {
+            header.push_str(&format!(
+                "\nThe point also set {} (the simulated operator, not the rig): not in this file.",
+                other.join(", ")
+            ));
+        }
+        Ok(crate::scenario::assistance_toml(&params, &header))
+    };
+    let mut files = Vec::new();
+    if let Some(best) = points
+        .iter()
+        .filter(|e| e.objective.is_finite())
+        .min_by(|a, b| a.objective.total_cmp(&b.objective))
+    {
+        files.push((
+            BEST_ASSISTANCE_FILE.to_string(),
+            text(best, "the best point (lowest weighted objective)")?,
+            format!(
+                "the best point's assistance parameters (point {}): `microassist run \
+                 --assistance`",
+                best.point.index
+            ),
+        ));
+    }
+    for f in &p.front {
+        let Some(e) = points.iter().find(|e| e.point.index == f.point) else {
+            continue;
+        };
+        files.push((
+            format!("{ASSISTANCE_DIR}/point-{}.toml", f.point),
+            text(e, "a Pareto point")?,
+            format!("Pareto point {}'s assistance parameters", f.point),
+        ));
+    }
+    Ok(files)
 }
 
 /// Reads a sweep folder's `sweep.json` (a history to continue from).
