@@ -10,7 +10,7 @@ use std::hint::black_box;
 use std::time::Instant;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use microassist_sim::{Command, OocyteModel, SceneInit, SimConfig, Vec3, World};
+use microassist_sim::{Command, OocyteModel, SceneInit, SimConfig, SimError, Vec3, World};
 
 /// A scripted scene: a belly stroke then a tip poke, repeated to fill `seconds` of scene time;
 /// contact during most of it (the expensive case).
@@ -33,20 +33,17 @@ fn scene(config: &SimConfig) -> (Vec3, Vec<Vec3>) {
 }
 
 /// Runs the scene; returns the final roll and the soft model's rapier steps (0 for the rigid).
-fn run_scene(config: &SimConfig, start: Vec3, targets: &[Vec3]) -> Result<(f64, u64), String> {
+fn run_scene(config: &SimConfig, start: Vec3, targets: &[Vec3]) -> Result<(f64, u64), SimError> {
     let mut world = World::new(
         config.clone(),
         &SceneInit {
             polar_body_angle_deg: 90.0,
             tip_um: start,
         },
-    )
-    .map_err(|e| e.to_string())?;
+    )?;
     let holding_um = world.report().holding_um;
     for &tip_um in targets {
-        world
-            .step(&Command { tip_um, holding_um })
-            .map_err(|e| e.to_string())?;
+        world.step(&Command { tip_um, holding_um })?;
     }
     Ok((
         world.report().roll_x_rad,

@@ -89,6 +89,28 @@ pub(crate) struct MobilityContact {
     pub tangential_stiffness_un_per_um: f64,
 }
 
+/// What one [`Mobility::step`] is given: the cell's pose at the start of the step, the holding
+/// pipette mouth at its end, the needle contact (if any) and the tip's motion over the step.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct StepInput<'a> {
+    /// The cell centre, µm.
+    pub centre: &'a Vec3,
+    /// The cell's orientation.
+    pub orientation: &'a UnitQuaternion<f64>,
+    /// The cell's radius, µm.
+    pub radius: f64,
+    /// The holding pipette mouth at the end of the step, µm.
+    pub hold1: &'a Vec3,
+    /// The needle contact, if the needle touches the cell.
+    pub contact: Option<&'a MobilityContact>,
+    /// The needle tip at the start of the step, µm.
+    pub tip0: &'a Vec3,
+    /// The needle tip at the end of the step, µm.
+    pub tip1: &'a Vec3,
+    /// The step's length, s.
+    pub dt: f64,
+}
+
 /// The friction contacts' elastic state, carried from step to step.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub(crate) struct FrictionState {
@@ -188,19 +210,17 @@ impl Mobility {
     /// radius `radius` (µm): the holding pipette mouth is at `hold1` at the end of the step, and
     /// the needle tip moves from `tip0` to `tip1` over it (its velocity drives the friction).
     /// `state` carries the friction contacts' elastic shear and twist; it is updated.
-    #[allow(clippy::too_many_arguments)]
-    pub(crate) fn step(
-        &self,
-        state: &mut FrictionState,
-        centre: &Vec3,
-        orientation: &UnitQuaternion<f64>,
-        radius: f64,
-        hold1: &Vec3,
-        contact: Option<&MobilityContact>,
-        tip0: &Vec3,
-        tip1: &Vec3,
-        dt: f64,
-    ) -> MobilityStep {
+    pub(crate) fn step(&self, state: &mut FrictionState, input: StepInput<'_>) -> MobilityStep {
+        let StepInput {
+            centre,
+            orientation,
+            radius,
+            hold1,
+            contact,
+            tip0,
+            tip1,
+            dt,
+        } = input;
         let m = self;
         let mut a = Matrix6::<f64>::zeros();
         let mut b = Vector6::<f64>::zeros();
@@ -334,14 +354,16 @@ mod tests {
         let mut state = FrictionState::default();
         let s = m.step(
             &mut state,
-            &Vec3::zeros(),
-            &UnitQuaternion::identity(),
-            r,
-            &hold,
-            None,
-            &tip,
-            &tip,
-            dt,
+            StepInput {
+                centre: &Vec3::zeros(),
+                orientation: &UnitQuaternion::identity(),
+                radius: r,
+                hold1: &hold,
+                contact: None,
+                tip0: &tip,
+                tip1: &tip,
+                dt,
+            },
         );
         assert_eq!(
             (s.v, s.w, s.friction_un),
@@ -368,14 +390,16 @@ mod tests {
             let tip1 = tip0 + Vec3::new(0.0, v * dt, 0.0);
             let s = m.step(
                 &mut state,
-                &centre,
-                &q,
-                r,
-                &hold,
-                Some(&c),
-                &tip0,
-                &tip1,
-                dt,
+                StepInput {
+                    centre: &centre,
+                    orientation: &q,
+                    radius: r,
+                    hold1: &hold,
+                    contact: Some(&c),
+                    tip0: &tip0,
+                    tip1: &tip1,
+                    dt,
+                },
             );
             // The overlap is held fixed; the cell moves (its hold stretches) and turns.
             s.apply(&mut centre, &mut q, dt);

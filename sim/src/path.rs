@@ -20,6 +20,34 @@ pub struct Waypoint {
     pub tip_um: Vec3,
 }
 
+/// Why [`TipPath::new`] refuses a list of waypoints; each variant names the waypoint's index.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+pub enum TipPathError {
+    /// No waypoints at all.
+    #[error("the path has no waypoints")]
+    Empty,
+    /// A time that is not finite or negative.
+    #[error("waypoint {index}: t_s must be finite and >= 0, got {t_s}")]
+    BadTime {
+        /// 0-based waypoint index.
+        index: usize,
+        /// Its time.
+        t_s: f64,
+    },
+    /// A position with a NaN or infinite coordinate.
+    #[error("waypoint {index}: position must be finite")]
+    NonFinitePosition {
+        /// 0-based waypoint index.
+        index: usize,
+    },
+    /// A time not after the previous waypoint's.
+    #[error("waypoint {index}: t_s must increase strictly")]
+    NotIncreasing {
+        /// 0-based waypoint index.
+        index: usize,
+    },
+}
+
 /// A scripted tip path: waypoints interpolated linearly in time.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct TipPath {
@@ -30,22 +58,22 @@ pub struct TipPath {
 impl TipPath {
     /// Builds a path, checking that times are finite, ≥ 0 and strictly increasing and positions
     /// finite. The error names the waypoint index.
-    pub fn new(waypoints: Vec<Waypoint>) -> Result<Self, String> {
+    pub fn new(waypoints: Vec<Waypoint>) -> Result<Self, TipPathError> {
         if waypoints.is_empty() {
-            return Err("the path has no waypoints".to_string());
+            return Err(TipPathError::Empty);
         }
         for (i, w) in waypoints.iter().enumerate() {
             if !w.t_s.is_finite() || w.t_s < 0.0 {
-                return Err(format!(
-                    "waypoint {i}: t_s must be finite and >= 0, got {}",
-                    w.t_s
-                ));
+                return Err(TipPathError::BadTime {
+                    index: i,
+                    t_s: w.t_s,
+                });
             }
             if !w.tip_um.iter().all(|v| v.is_finite()) {
-                return Err(format!("waypoint {i}: position must be finite"));
+                return Err(TipPathError::NonFinitePosition { index: i });
             }
             if i > 0 && w.t_s <= waypoints[i - 1].t_s {
-                return Err(format!("waypoint {i}: t_s must increase strictly"));
+                return Err(TipPathError::NotIncreasing { index: i });
             }
         }
         Ok(TipPath { waypoints })

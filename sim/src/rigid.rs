@@ -25,7 +25,7 @@
 use nalgebra::UnitQuaternion;
 
 use crate::contact::{ContactLaw, ContactMechanics, ContactSite};
-use crate::mobility::{FrictionState, Mobility, MobilityContact, MobilityStep};
+use crate::mobility::{FrictionState, Mobility, MobilityContact, MobilityStep, StepInput};
 use crate::needle::Needle;
 use crate::{ContactClass, SimConfig, Vec3};
 
@@ -160,14 +160,16 @@ impl RigidCell {
             });
         let u = self.mobility.step(
             &mut self.friction,
-            &self.centre,
-            &self.orientation,
-            radius,
-            hold1,
-            contact.as_ref(),
-            tip0,
-            tip1,
-            dt,
+            StepInput {
+                centre: &self.centre,
+                orientation: &self.orientation,
+                radius,
+                hold1,
+                contact: contact.as_ref(),
+                tip0,
+                tip1,
+                dt,
+            },
         );
         u.apply(&mut self.centre, &mut self.orientation, dt);
         self.sample(tip1, contact.is_some().then_some(&u))

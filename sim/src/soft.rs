@@ -136,7 +136,7 @@ use rapier3d::prelude::{
 };
 
 use crate::contact::ContactLaw;
-use crate::mobility::{FrictionState, Mobility, MobilityContact, MobilityStep};
+use crate::mobility::{FrictionState, Mobility, MobilityContact, MobilityStep, StepInput};
 use crate::needle::Needle;
 use crate::rigid::ContactSample;
 use crate::{SimConfig, Vec3};
@@ -618,14 +618,16 @@ impl SoftCell {
         });
         let u = self.mobility.step(
             &mut self.friction,
-            &self.centre,
-            &self.orientation,
-            self.radius,
-            hold1,
-            contact.as_ref(),
-            tip0,
-            tip1,
-            dt,
+            StepInput {
+                centre: &self.centre,
+                orientation: &self.orientation,
+                radius: self.radius,
+                hold1,
+                contact: contact.as_ref(),
+                tip0,
+                tip1,
+                dt,
+            },
         );
         // The friction the next rapier step applies to the mesh: this substep's, the group's
         // last (only the step that ends a group of `mesh_every` fills it; the others' would be
