@@ -233,7 +233,7 @@ fn load_samples(path: &Path, rate_hz: f64) -> Result<Vec<DemoSample>> {
         let line = record.position().map_or(0, |p| p.line());
         let sample = columns.sample(path, line, &record)?;
         if let Some(prev) = samples.last() {
-            let at_t = |message| at(path, line, columns.time_column(), message);
+            let at_t = |e: IntervalError| at(path, line, columns.time_column(), e.to_string());
             check_interval(prev.t_s, sample.t_s, rate_hz).map_err(at_t)?;
         }
         samples.push(sample);
@@ -379,22 +379,49 @@ impl Columns {
     }
 }
 
+/// Why a sample time does not follow the previous one; both messages name the `t_s` column.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+enum IntervalError {
+    /// `t_s` is not after `prev_t_s`.
+    #[error("t_s: time does not increase ({t_s} s after {prev_t_s} s)")]
+    NotIncreasing {
+        /// The previous sample's time.
+        prev_t_s: f64,
+        /// This sample's time.
+        t_s: f64,
+    },
+    /// The interval is off the sidecar's period by more than [`RATE_TOLERANCE`].
+    #[error(
+        "t_s: interval {dt:.4} s does not match the sidecar's rate {rate_hz} Hz \
+         ({period:.4} s ± {tolerance_pct:.0} %)"
+    )]
+    OffRate {
+        /// The interval found.
+        dt: f64,
+        /// The sidecar's rate.
+        rate_hz: f64,
+        /// `1 / rate_hz`.
+        period: f64,
+        /// [`RATE_TOLERANCE`] in percent.
+        tolerance_pct: f64,
+    },
+}
+
 /// Refuses a sample time `t_s` that does not follow `prev_t_s` by one period of `rate_hz`
 /// (± [`RATE_TOLERANCE`]); the message names `t_s`.
-fn check_interval(prev_t_s: f64, t_s: f64, rate_hz: f64) -> std::result::Result<(), String> {
+fn check_interval(prev_t_s: f64, t_s: f64, rate_hz: f64) -> std::result::Result<(), IntervalError> {
     let period = 1.0 / rate_hz;
     let dt = t_s - prev_t_s;
     if dt <= 0.0 {
-        return Err(format!(
-            "t_s: time does not increase ({t_s} s after {prev_t_s} s)"
-        ));
+        return Err(IntervalError::NotIncreasing { prev_t_s, t_s });
     }
     if (dt - period).abs() > RATE_TOLERANCE * period {
-        return Err(format!(
-            "t_s: interval {dt:.4} s does not match the sidecar's rate {rate_hz} Hz \
-             ({period:.4} s ± {:.0} %)",
-            RATE_TOLERANCE * 100.0
-        ));
+        return Err(IntervalError::OffRate {
+            dt,
+            rate_hz,
+            period,
+            tolerance_pct: RATE_TOLERANCE * 100.0,
+        });
     }
     Ok(())
 }

@@ -197,7 +197,7 @@ impl std::fmt::Debug for Tape {
 
 /// `C[m×n] = op(A)·op(B) + beta·C`, all row-major; `op(A)` is `A [m×k]`, or `Aᵀ` when `ta`
 /// (A stored `[k×m]`); likewise `op(B)` is `B [k×n]`, or `Bᵀ` when `tb` (B stored `[n×k]`).
-#[allow(unsafe_code, clippy::too_many_arguments)]
+#[allow(unsafe_code)]
 fn gemm(
     (m, k, n): (usize, usize, usize),
     a: &[f32],
@@ -268,24 +268,22 @@ fn cell_forward_body(
         let (gi, rest) = g.split_at_mut(h);
         let (gf, rest) = rest.split_at_mut(h);
         let (gg, go) = rest.split_at_mut(h);
-        cell_units(gi, &mut gf[..h], &mut gg[..h], &mut go[..h], cp, cn, tc, hn);
+        cell_units(
+            [gi, &mut gf[..h], &mut gg[..h], &mut go[..h]],
+            cp,
+            [cn, tc, hn],
+        );
     }
 }
 
 /// [`cell_forward`] for one lane: separate slices (so the compiler knows they do not overlap),
-/// re-sliced to one length (so it drops the index checks), which lets the unit loop vectorise.
-#[allow(clippy::too_many_arguments)]
+/// re-sliced to one length (so it drops the index checks), which lets the unit loop vectorise:
+/// the four gates' pre-activations `[i, f, g, o]` in (their activations out), `c_prev`, and
+/// `[c, tanh(c), h]` out.
 #[inline(always)]
-fn cell_units(
-    gi: &mut [f32],
-    gf: &mut [f32],
-    gg: &mut [f32],
-    go: &mut [f32],
-    cp: &[f32],
-    cn: &mut [f32],
-    tc: &mut [f32],
-    hn: &mut [f32],
-) {
+fn cell_units(gates: [&mut [f32]; 4], cp: &[f32], outs: [&mut [f32]; 3]) {
+    let [gi, gf, gg, go] = gates;
+    let [cn, tc, hn] = outs;
     let h = gi.len();
     let (gf, gg, go) = (&mut gf[..h], &mut gg[..h], &mut go[..h]);
     let (cp, cn, tc, hn) = (&cp[..h], &mut cn[..h], &mut tc[..h], &mut hn[..h]);
@@ -309,18 +307,15 @@ fn cell_units(
 /// The cell's backward step of one layer and step: from the hidden state's gradient
 /// (`dh` from above plus the carried `dh_next`) and the carried cell gradient `dc_next`, the gates'
 /// pre-activation gradient `dg` `[lanes, 4H]`; `dc_next` becomes the gradient of `c_{t−1}`.
-#[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn cell_backward_body(
-    h: usize,
-    acts: &[f32],
-    tc: &[f32],
-    c_prev: &[f32],
-    dh: &[f32],
-    dh_next: &[f32],
-    dc_next: &mut [f32],
-    dg: &mut [f32],
-) {
+fn cell_backward_body(h: usize, ins: &BackwardIn<'_>, dc_next: &mut [f32], dg: &mut [f32]) {
+    let BackwardIn {
+        acts,
+        tc,
+        c_prev,
+        dh,
+        dh_next,
+    } = *ins;
     for (((((a, d), tc), cp), (dh, dhn)), dcn) in acts
         .chunks_exact(4 * h)
         .zip(dg.chunks_exact_mut(4 * h))
@@ -337,6 +332,21 @@ fn cell_backward_body(
         let (dgg, dout) = rest.split_at_mut(h);
         cell_units_backward([ai, af, ag, ao, tc, cp, dh, dhn], dcn, [di, df, dgg, dout]);
     }
+}
+
+/// What [`cell_backward_body`] reads of one layer and step (all `[lanes, ·]`, row-major).
+#[derive(Clone, Copy)]
+struct BackwardIn<'a> {
+    /// The gate activations `(σ(i), σ(f), tanh(g), σ(o))`, `[lanes, 4H]`.
+    acts: &'a [f32],
+    /// `tanh(c)`, `[lanes, H]`.
+    tc: &'a [f32],
+    /// `c_{t−1}`, `[lanes, H]`.
+    c_prev: &'a [f32],
+    /// The hidden state's gradient from above, `[lanes, H]`.
+    dh: &'a [f32],
+    /// The hidden state's gradient carried from step `t + 1`, `[lanes, H]`.
+    dh_next: &'a [f32],
 }
 
 /// [`cell_backward`] for one lane, in separate slices for the same reason as [`cell_units`]:
@@ -367,7 +377,7 @@ fn cell_units_backward(ins: [&[f32]; 8], dcn: &mut [f32], outs: [&mut [f32]; 4])
 macro_rules! isa_builds {
     ($(#[$doc:meta])* fn $name:ident => $body:ident, $avx2:ident, $avx512:ident ($($arg:ident: $ty:ty),* $(,)?)) => {
         $(#[$doc])*
-        #[allow(unsafe_code, clippy::too_many_arguments)] // calling #[target_feature] functions
+        #[allow(unsafe_code)] // calling #[target_feature] functions
         fn $name(isa: Isa, $($arg: $ty),*) {
             match isa {
                 // SAFETY: each arm runs only when `is_x86_feature_detected!` reports its feature on
@@ -388,14 +398,12 @@ macro_rules! isa_builds {
 
         #[cfg(target_arch = "x86_64")]
         #[target_feature(enable = "avx2")]
-        #[allow(clippy::too_many_arguments)]
         fn $avx2($($arg: $ty),*) {
             $body($($arg),*)
         }
 
         #[cfg(target_arch = "x86_64")]
         #[target_feature(enable = "avx512f")]
-        #[allow(clippy::too_many_arguments)]
         fn $avx512($($arg: $ty),*) {
             $body($($arg),*)
         }
@@ -418,11 +426,7 @@ isa_builds!(
     /// [`cell_backward_body`] in the build `isa`.
     fn cell_backward => cell_backward_body, cell_backward_avx2, cell_backward_avx512(
         h: usize,
-        acts: &[f32],
-        tc: &[f32],
-        c_prev: &[f32],
-        dh: &[f32],
-        dh_next: &[f32],
+        ins: &BackwardIn<'_>,
         dc_next: &mut [f32],
         dg: &mut [f32],
     )
@@ -600,7 +604,14 @@ fn backward(tape: &Tape, dy: &[f32]) -> Vec<f32> {
             let dgt = &mut dg[l][t * b * g4..(t + 1) * b * g4];
             let dhn = &mut dh_next[l];
             let dcn = &mut dc_next[l];
-            cell_backward(isa, h, acts, tc, c_prev, &dh, dhn, dcn, dgt);
+            let ins = BackwardIn {
+                acts,
+                tc,
+                c_prev,
+                dh: &dh,
+                dh_next: dhn,
+            };
+            cell_backward(isa, h, &ins, dcn, dgt);
             gemm((b, g4, h), dgt, false, &p[w_hh..], false, 0.0, dhn);
             if l > 0 {
                 gemm((b, g4, n_in), dgt, false, &p[w_ih..], false, 0.0, &mut dh);
