@@ -75,7 +75,7 @@ pub fn enter(cfg: &RealtimeConfig) -> RealtimeStatus {
                 st.realtime_granted = true;
                 st.scheduling = format!("SCHED_FIFO {}", cfg.priority);
             }
-            Err(why) => st.realtime_refused = Some(why),
+            Err(why) => st.realtime_refused = Some(why.to_string()),
         }
     }
     if !st.realtime_granted {
@@ -86,26 +86,60 @@ pub fn enter(cfg: &RealtimeConfig) -> RealtimeStatus {
     if cfg.lock_memory {
         match os::lock_current_memory() {
             Ok(()) => st.memory_locked = true,
-            Err(why) => st.memory_lock_refused = Some(why),
+            Err(why) => st.memory_lock_refused = Some(why.to_string()),
         }
     }
     st
 }
 
-fn set_fifo(priority: u8) -> Result<(), String> {
+/// Why a real-time request was refused; [`RealtimeStatus`] keeps its text.
+#[derive(Debug, thiserror::Error)]
+enum RealtimeError {
+    /// The SCHED_FIFO priority is outside the range the scheduler accepts.
+    #[error("{message}")]
+    PriorityOutOfRange {
+        /// The priority asked for.
+        priority: u8,
+        /// The thread-priority crate's description of the range.
+        message: String,
+    },
+    /// The operating system refused SCHED_FIFO with an errno.
+    #[error("{}", os::describe_errno(*code))]
+    SchedulerOs {
+        /// The errno.
+        code: i32,
+    },
+    /// The thread-priority crate refused SCHED_FIFO for another reason.
+    #[error(transparent)]
+    Scheduler(thread_priority::Error),
+    /// `mlockall` was refused with an errno.
+    #[cfg(target_os = "linux")]
+    #[error("{}", os::describe_lock_errno(*code))]
+    MemoryLock {
+        /// The errno.
+        code: i32,
+    },
+    /// Memory locking is not implemented on this operating system.
+    #[cfg(not(target_os = "linux"))]
+    #[error("memory locking is implemented for Linux only")]
+    MemoryLockUnsupported,
+}
+
+fn set_fifo(priority: u8) -> Result<(), RealtimeError> {
     use thread_priority::{
         RealtimeThreadSchedulePolicy, ThreadPriority, ThreadPriorityValue, ThreadSchedulePolicy,
         set_thread_priority_and_policy, thread_native_id,
     };
-    let value = ThreadPriorityValue::try_from(priority).map_err(|e| e.to_string())?;
+    let value = ThreadPriorityValue::try_from(priority)
+        .map_err(|message| RealtimeError::PriorityOutOfRange { priority, message })?;
     set_thread_priority_and_policy(
         thread_native_id(),
         ThreadPriority::Crossplatform(value),
         ThreadSchedulePolicy::Realtime(RealtimeThreadSchedulePolicy::Fifo),
     )
     .map_err(|e| match e {
-        thread_priority::Error::OS(code) => os::describe_errno(code),
-        other => other.to_string(),
+        thread_priority::Error::OS(code) => RealtimeError::SchedulerOs { code },
+        other => RealtimeError::Scheduler(other),
     })
 }
 
@@ -123,16 +157,20 @@ mod os {
         format!("{e:?}: {}{hint}", e.desc())
     }
 
-    pub fn lock_current_memory() -> Result<(), String> {
-        mlockall(MlockAllFlags::MCL_CURRENT).map_err(|e| {
-            let hint = match e {
-                Errno::ENOMEM | Errno::EPERM => {
-                    " (needs CAP_IPC_LOCK or `ulimit -l` above the process's size)"
-                }
-                _ => "",
-            };
-            format!("{e:?}: {}{hint}", e.desc())
-        })
+    pub fn describe_lock_errno(code: i32) -> String {
+        let e = Errno::from_raw(code);
+        let hint = match e {
+            Errno::ENOMEM | Errno::EPERM => {
+                " (needs CAP_IPC_LOCK or `ulimit -l` above the process's size)"
+            }
+            _ => "",
+        };
+        format!("{e:?}: {}{hint}", e.desc())
+    }
+
+    pub(super) fn lock_current_memory() -> Result<(), super::RealtimeError> {
+        mlockall(MlockAllFlags::MCL_CURRENT)
+            .map_err(|e| super::RealtimeError::MemoryLock { code: e as i32 })
     }
 
     pub fn set_timer_slack_1ns() -> Result<(), Errno> {
@@ -152,8 +190,8 @@ mod os {
         format!("operating system error {code}")
     }
 
-    pub fn lock_current_memory() -> Result<(), String> {
-        Err("memory locking is implemented for Linux only".to_owned())
+    pub(super) fn lock_current_memory() -> Result<(), super::RealtimeError> {
+        Err(super::RealtimeError::MemoryLockUnsupported)
     }
 
     pub fn set_timer_slack_1ns() -> Result<(), ()> {

@@ -32,7 +32,7 @@ use arrow_array::{
     Array, ArrayRef, FixedSizeListArray, Float32Array, Float64Array, Int64Array, RecordBatch,
     StringArray, UInt64Array,
 };
-use arrow_schema::{DataType, Field, Schema};
+use arrow_schema::{ArrowError, DataType, Field, Schema};
 use microassist_policies::Vec3;
 use microassist_policies::schema::{
     ContactLabel, DemoSample, DemoSidecar, REQUIRED_COLUMNS, SCHEMA_VERSION, Units,
@@ -153,11 +153,10 @@ fn features() -> Value {
     })
 }
 
-fn fixed_list(values: Vec<f64>, width: i32) -> Result<ArrayRef, String> {
+fn fixed_list(values: Vec<f64>, width: i32) -> Result<ArrayRef, ArrowError> {
     let item = Arc::new(Field::new("item", DataType::Float64, true));
     FixedSizeListArray::try_new(item, width, Arc::new(Float64Array::from(values)), None)
         .map(|a| Arc::new(a) as ArrayRef)
-        .map_err(|e| e.to_string())
 }
 
 fn write_parquet(path: &Path, batch: &RecordBatch) -> Result<(), LeRobotError> {
@@ -263,7 +262,7 @@ pub fn export(demos: &[Demonstration], out: &Path) -> Result<ExportSummary, LeRo
         "observation.t_s": stats(&t_s, 1),
     });
     let data_path = out.join(DATA_FILE);
-    let fmt = |e: String| format(&data_path)(e);
+    let fmt = |e: ArrowError| format(&data_path)(e.to_string());
     let columns: Vec<(&str, ArrayRef)> = vec![
         ("observation.state", fixed_list(state, 9).map_err(fmt)?),
         ("action", fixed_list(action, 3).map_err(fmt)?),
@@ -276,7 +275,7 @@ pub fn export(demos: &[Demonstration], out: &Path) -> Result<ExportSummary, LeRo
         ("index", Arc::new(Int64Array::from(index))),
         ("task_index", Arc::new(Int64Array::from(vec![0i64; frames]))),
     ];
-    let batch = RecordBatch::try_from_iter(columns).map_err(|e| fmt(e.to_string()))?;
+    let batch = RecordBatch::try_from_iter(columns).map_err(fmt)?;
     write_parquet(&data_path, &batch)?;
     write_episodes(out, demos)?;
     write_tasks(out)?;
