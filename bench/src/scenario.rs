@@ -64,7 +64,7 @@ use std::collections::BTreeSet;
 use std::ops::Range;
 use std::path::{Path, PathBuf};
 
-use microassist_core::check;
+use microassist_core::{BadValue, check};
 use microassist_policies::{AssistParams, PolicyError};
 use microassist_sim::OocyteModel;
 use rand::{Rng, SeedableRng};
@@ -350,8 +350,8 @@ impl Scenario {
             base_dir: None,
             source: source.to_string(),
         };
-        if let Err((key, message)) = scenario.spec.validate() {
-            return Err(scenario.error_at(&key, message));
+        if let Err(e) = scenario.spec.validate() {
+            return Err(scenario.error_at(&e.field, e.reason));
         }
         Ok(scenario)
     }
@@ -493,27 +493,24 @@ fn draw_diameter(rng: &mut ChaCha8Rng, cell: &CellSection) -> f64 {
     }
 }
 
-type Invalid = (String, String);
+/// A refused value of the scenario: the dotted key and what is wrong.
+type Invalid = BadValue;
 
 fn bad(key: impl Into<String>, message: impl Into<String>) -> Invalid {
-    (key.into(), message.into())
+    BadValue::new(key, message)
 }
 
 fn finite(key: &str, v: f64) -> Result<(), Invalid> {
-    check::finite(key, v)
-        .map(drop)
-        .map_err(|e| (e.field, e.reason))
+    check::finite(key, v).map(drop)
 }
 
 fn positive(key: &str, v: f64) -> Result<(), Invalid> {
-    check::positive(key, v)
-        .map(drop)
-        .map_err(|e| (e.field, e.reason))
+    check::positive(key, v).map(drop)
 }
 
 impl ScenarioSpec {
     /// Checks every value; the error names the dotted key and what is wrong.
-    pub fn validate(&self) -> Result<(), (String, String)> {
+    pub fn validate(&self) -> Result<(), BadValue> {
         self.validate_names()?;
         self.validate_tasks()?;
         self.validate_cell()?;

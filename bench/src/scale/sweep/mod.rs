@@ -34,7 +34,7 @@ use std::path::{Path, PathBuf};
 
 use microassist_envs::operator::{SensitivityParameter, assistance_sensitivity};
 use microassist_envs::{Detail, TaskSetup, TaskSpec, run_batch};
-use microassist_policies::AssistParams;
+use microassist_policies::{AssistParams, PolicyError};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_tpe::SeedableRng as _;
@@ -279,7 +279,8 @@ impl Sweep {
             )));
         }
         let conditions = vec![condition];
-        let parameters = resolve_parameters(&spec, &scenario.spec.assistance).map_err(invalid)?;
+        let parameters = resolve_parameters(&spec, &scenario.spec.assistance)
+            .map_err(|e| invalid(e.to_string()))?;
         let s = &spec.search;
         if s.budget == 0 || s.budget > MAX_POINTS {
             return Err(invalid(format!(
@@ -355,14 +356,14 @@ impl Sweep {
     }
 
     /// The assistance parameters of a point, or why the point is not valid.
-    pub fn assist_params(&self, values: &[f64]) -> Result<AssistParams, String> {
+    pub fn assist_params(&self, values: &[f64]) -> Result<AssistParams, PolicyError> {
         let mut a = self.scenario.spec.assistance.clone();
         for (p, &v) in self.parameters.iter().zip(values) {
             if let Target::Assist(set) = p.target {
                 set(&mut a, v);
             }
         }
-        a.validate().map_err(|e| e.to_string())?;
+        a.validate()?;
         Ok(a)
     }
 
@@ -375,23 +376,103 @@ impl Sweep {
     }
 }
 
-fn resolve_parameters(spec: &SweepSpec, assist: &AssistParams) -> Result<Vec<Parameter>, String> {
+/// Why the `[parameters]` table of a sweep is refused; every variant but [`Self::Empty`] names
+/// the parameter's key (shown as `parameters.KEY`).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ParameterError {
+    /// No parameter at all.
+    #[error("`parameters`: name at least one parameter to vary")]
+    Empty,
+    /// A key that is neither an assistance parameter nor an operator/task sensitivity parameter.
+    #[error("`parameters.{key}`: not a sweepable parameter; these are {known:?}")]
+    Unknown {
+        /// The key.
+        key: String,
+        /// The keys that can be swept.
+        known: Vec<&'static str>,
+    },
+    /// A sensitivity parameter's range that leaves its literature range.
+    #[error(
+        "`parameters.{key}`: [{low}, {high}] leaves the literature range [{lit_low}, {lit_high}] \
+         {unit} ({reference})"
+    )]
+    OutsideLiterature {
+        /// The key.
+        key: String,
+        /// The range asked for.
+        low: f64,
+        /// The range asked for.
+        high: f64,
+        /// The literature range.
+        lit_low: f64,
+        /// The literature range.
+        lit_high: f64,
+        /// The parameter's unit.
+        unit: &'static str,
+        /// Where the literature range comes from.
+        reference: &'static str,
+    },
+    /// Bounds that are not finite or not increasing.
+    #[error("`parameters.{key}`: low {low} must be finite and below high {high}")]
+    BadBounds {
+        /// The key.
+        key: String,
+        /// The lower bound.
+        low: f64,
+        /// The upper bound.
+        high: f64,
+    },
+    /// A log-scaled range that does not stay above 0.
+    #[error("`parameters.{key}`: `log = true` needs low > 0")]
+    LogNeedsPositive {
+        /// The key.
+        key: String,
+    },
+    /// A grid parameter without `steps`.
+    #[error("`parameters.{key}`: a grid needs `steps`")]
+    GridNeedsSteps {
+        /// The key.
+        key: String,
+    },
+    /// A grid parameter with fewer than 2 steps.
+    #[error("`parameters.{key}`: `steps` must be ≥ 2")]
+    TooFewSteps {
+        /// The key.
+        key: String,
+    },
+    /// `steps` given to a random or TPE search.
+    #[error("`parameters.{key}`: `steps` applies only to a grid")]
+    StepsNotGrid {
+        /// The key.
+        key: String,
+    },
+}
+
+fn resolve_parameters(
+    spec: &SweepSpec,
+    assist: &AssistParams,
+) -> Result<Vec<Parameter>, ParameterError> {
     if spec.parameters.is_empty() {
-        return Err("`parameters`: name at least one parameter to vary".into());
+        return Err(ParameterError::Empty);
     }
     let sensitivity = assistance_sensitivity();
     spec.parameters
         .iter()
         .map(|(key, range)| {
-            let at = |m: String| format!("`parameters.{key}`: {m}");
+            let key_ = || key.clone();
             let (target, base) = if let Some((set, get)) = assist_key(key) {
                 (Target::Assist(set), get(assist))
             } else if let Some(p) = sensitivity.iter().find(|p| p.key == key) {
                 if range.low < p.low || range.high > p.high {
-                    return Err(at(format!(
-                        "[{}, {}] leaves the literature range [{}, {}] {} ({})",
-                        range.low, range.high, p.low, p.high, p.unit, p.source
-                    )));
+                    return Err(ParameterError::OutsideLiterature {
+                        key: key_(),
+                        low: range.low,
+                        high: range.high,
+                        lit_low: p.low,
+                        lit_high: p.high,
+                        unit: p.unit,
+                        reference: p.source,
+                    });
                 }
                 (Target::Task(*p), p.default)
             } else {
@@ -399,24 +480,25 @@ fn resolve_parameters(spec: &SweepSpec, assist: &AssistParams) -> Result<Vec<Par
                     .into_iter()
                     .chain(sensitivity.iter().map(|p| p.key))
                     .collect();
-                return Err(at(format!(
-                    "not a sweepable parameter; these are {known:?}"
-                )));
+                return Err(ParameterError::Unknown { key: key_(), known });
             };
             if !(range.low.is_finite() && range.high.is_finite() && range.low < range.high) {
-                return Err(at(format!(
-                    "low {} must be finite and below high {}",
-                    range.low, range.high
-                )));
+                return Err(ParameterError::BadBounds {
+                    key: key_(),
+                    low: range.low,
+                    high: range.high,
+                });
             }
             if range.log && range.low <= 0.0 {
-                return Err(at("`log = true` needs low > 0".into()));
+                return Err(ParameterError::LogNeedsPositive { key: key_() });
             }
             match (spec.search.method, range.steps) {
-                (Method::Grid, None) => return Err(at("a grid needs `steps`".into())),
-                (Method::Grid, Some(s)) if s < 2 => return Err(at("`steps` must be ≥ 2".into())),
+                (Method::Grid, None) => return Err(ParameterError::GridNeedsSteps { key: key_() }),
+                (Method::Grid, Some(s)) if s < 2 => {
+                    return Err(ParameterError::TooFewSteps { key: key_() });
+                }
                 (Method::Random | Method::Tpe, Some(_)) => {
-                    return Err(at("`steps` applies only to a grid".into()));
+                    return Err(ParameterError::StepsNotGrid { key: key_() });
                 }
                 _ => {}
             }

@@ -569,17 +569,46 @@ pub fn write_sweep(
     Ok(written)
 }
 
+/// Why a sweep folder's `sweep.json` cannot be continued from; each variant names the file.
+#[derive(Debug, thiserror::Error)]
+pub enum SweepJsonError {
+    /// The file could not be read.
+    #[error("{}: {source}", path.display())]
+    Read {
+        /// The file.
+        path: PathBuf,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// The file is not valid JSON of a sweep.
+    #[error("{}: {source}", path.display())]
+    Parse {
+        /// The file.
+        path: PathBuf,
+        /// The JSON error.
+        source: serde_json::Error,
+    },
+    /// Another format or version.
+    #[error("{}: not a sweep.json of version {SWEEP_VERSION}", path.display())]
+    Version {
+        /// The file.
+        path: PathBuf,
+    },
+}
+
 /// Reads a sweep folder's `sweep.json` (a history to continue from).
-pub fn read_sweep_json(dir: &Path) -> Result<SweepJson, String> {
+pub fn read_sweep_json(dir: &Path) -> Result<SweepJson, SweepJsonError> {
     let path = dir.join("sweep.json");
-    let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
-    let json: SweepJson =
-        serde_json::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))?;
+    let text = match std::fs::read_to_string(&path) {
+        Ok(text) => text,
+        Err(source) => return Err(SweepJsonError::Read { path, source }),
+    };
+    let json: SweepJson = match serde_json::from_str(&text) {
+        Ok(json) => json,
+        Err(source) => return Err(SweepJsonError::Parse { path, source }),
+    };
     if json.format != SWEEP_FORMAT || json.format_version != SWEEP_VERSION {
-        return Err(format!(
-            "{}: not a sweep.json of version {SWEEP_VERSION}",
-            path.display()
-        ));
+        return Err(SweepJsonError::Version { path });
     }
     Ok(json)
 }

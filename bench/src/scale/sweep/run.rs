@@ -55,7 +55,7 @@ pub fn load_history(
     let Some(dir) = dir else {
         return Ok((Vec::new(), 0));
     };
-    let json = read_sweep_json(dir).map_err(refused)?;
+    let json = read_sweep_json(dir).map_err(|e| refused(e.to_string()))?;
     if json.sweep_sha256 != sha256_hex(&sweep.source) {
         return Err(refused(format!(
             "--history {}: made from another sweep file (sha256 {}) than {}",
