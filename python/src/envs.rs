@@ -313,19 +313,42 @@ fn action_kind(name: &str) -> PyResult<AssistActionKind> {
     }
 }
 
+/// The assistance env's constructor arguments as Python passes them (shared with the vector
+/// env); the names are the Python keywords.
+pub struct AssistArgs<'a> {
+    /// `operator`: the operator profile's name.
+    pub operator: &'a str,
+    /// `condition`: the reference condition, if any.
+    pub condition: Option<&'a str>,
+    /// `models`: the models directory (synthetic models without one).
+    pub models: Option<PathBuf>,
+    /// `operators`: an operator profiles file (the embedded profiles without one).
+    pub operators: Option<PathBuf>,
+    /// `device`: `joystick` or `haptic` (haptic without one).
+    pub device: Option<&'a str>,
+    /// `initial_height_um`.
+    pub initial_height_um: f64,
+    /// `time_limit_s`.
+    pub time_limit_s: f64,
+    /// `seed`.
+    pub seed: u64,
+    /// `action`: `vector` or `force`.
+    pub action: &'a str,
+}
+
 /// Builds the typed assistance env from the Python arguments (shared with the vector env).
-#[allow(clippy::too_many_arguments)]
-pub fn build_assistance(
-    operator: &str,
-    condition_name: Option<&str>,
-    models: Option<PathBuf>,
-    operators: Option<PathBuf>,
-    device_name: Option<&str>,
-    initial_height_um: f64,
-    time_limit_s: f64,
-    seed: u64,
-    action: &str,
-) -> PyResult<AssistanceEnv> {
+pub fn build_assistance(args: AssistArgs<'_>) -> PyResult<AssistanceEnv> {
+    let AssistArgs {
+        operator,
+        condition: condition_name,
+        models,
+        operators,
+        device: device_name,
+        initial_height_um,
+        time_limit_s,
+        seed,
+        action,
+    } = args;
     let reference = condition_name.map(condition).transpose()?;
     let dev = match device_name {
         Some(d) => device(d)?,
@@ -378,7 +401,7 @@ impl AssistEnv {
         record: bool,
         rrd: Option<PathBuf>,
     ) -> PyResult<Self> {
-        let mut env = build_assistance(
+        let mut env = build_assistance(AssistArgs {
             operator,
             condition,
             models,
@@ -388,7 +411,7 @@ impl AssistEnv {
             time_limit_s,
             seed,
             action,
-        )?;
+        })?;
         let rec = start_recording(&mut env, record, rrd, "assist")?;
         Ok(Self {
             env: Mutex::new(env),

@@ -14,7 +14,7 @@ use pyo3::types::{PyDict, PyTuple};
 use rayon::prelude::*;
 
 use crate::convert::value_err;
-use crate::envs::{build_assistance, inner};
+use crate::envs::{AssistArgs, build_assistance, inner};
 
 /// N assistance envs stepped together (see the module docs).
 #[pyclass(module = "microassist._native")]
@@ -112,7 +112,7 @@ impl VecAssistEnv {
         }
         // One env built (and its models loaded) from the arguments; the others are its copies
         // with their seeds.
-        let first = build_assistance(
+        let first = build_assistance(AssistArgs {
             operator,
             condition,
             models,
@@ -122,7 +122,7 @@ impl VecAssistEnv {
             time_limit_s,
             seed,
             action,
-        )?;
+        })?;
         let envs: Vec<AssistanceEnv> = (0..num_envs as u64)
             .map(|i| first.with_seed(seed.wrapping_add(i)))
             .collect();
