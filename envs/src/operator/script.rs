@@ -17,17 +17,21 @@
 //! (lower → lift) is one attempt.
 //!
 //! Cues, in every phase:
-//! - **Depth side.** While the side is unresolved, a felt force with a clear vertical direction
-//!   resolves it (the guidance leads toward the cell top: a force pushing down means the tip is
-//!   above it), from the first look on. Without such a force the person leaves the cell's outline
-//!   in +x (the cell could be in the way of any z move) and probes z: the change of blur against
-//!   the z displacement they know they made — their own command (efference copy) and the force
-//!   they let lead — tells the side. Above the cell with the side known, the person lowers to the
-//!   working height straight away; below it, they leave the outline first.
+//! - **Depth side.** The person leaves the cell's outline in +x (the cell could be in the way of
+//!   any z move) and probes z: the change of blur against the z displacement they know the tip
+//!   made — their own command (efference copy), the force they let lead, and the hand's deflection
+//!   under the force, which they feel (proprioception) — tells the side. A felt force's direction
+//!   is not taken as a sign of the side by itself: that would need knowing how the assistance
+//!   computes its force (toward the cell top or anywhere else), which a person at the rig is not
+//!   given and an assistance may not honour. Every height read from the blur discounts the
+//!   deflection the person feels, so a force that pushes the hand does not read as a wrong side.
 //! - **Force as a push.** The device's force acts on the stylus through the hand's mechanics
-//!   (`devices::HapticStylus`). A person who feels it lets it lead ("giving way": Abbink, Mulder &
-//!   Boer 2012) by adopting the hand's deflection into their reference at the rate of their
-//!   tracking loop, and counts that displacement as their own in the height they track.
+//!   (`devices::HapticStylus`). A person who feels it while executing a plan lets it lead
+//!   ("giving way": Abbink, Mulder & Boer 2012) by adopting the hand's deflection into their
+//!   reference at the rate of their tracking loop, and counts that displacement as their own in
+//!   the height they track. While they have no plan that a force could help with — the first
+//!   look-and-decide pause — and while they move clear of the cell's outline before any z move,
+//!   they hold the tip where their plan puts it instead (see [`hold_phase`]).
 //! - **Display.** The person tracks the displayed assistance position P_A(t) in the image plane
 //!   (a first-order loop at their crossover frequency, McRuer & Jex 1967). The display has no depth.
 
@@ -62,6 +66,28 @@ const PUSH_SEEN_UM: f64 = 3.0;
 const Z_TOLERANCE_UM: f64 = 4.0;
 /// Time for a careful look at the image, s, charged per look beyond the first.
 const LOOK_S: f64 = 0.1;
+
+/// Whether in `phase` the person holds the tip on their plan against a force on the hand (closing
+/// their proprioceptive loop on the felt deflection, pushing back) rather than letting the force
+/// lead.
+///
+/// - `Start`, the first look-and-decide pause: the person has no plan yet, so there is nothing
+///   a force could be helping them do; someone holding a stylus still while they look and
+///   decide holds position against a load (a postural hold, stiffened by co-contraction and
+///   corrected by a voluntary response once the displacement is felt: Gribble, Mullin, Cothros &
+///   Mattar, J. Neurophysiol. 89:2396–2405, 2003, co-contraction rises where position must be
+///   held precisely; Abbink, Mulder & Boer 2012, resisting a haptic shared-control force rather
+///   than giving way; neither checked against the primary source for this reading). Yielding
+///   here let a force carry a novice at −150 µm up into the cell's underside before their first
+///   move.
+/// - `Retract`, leaving the cell's outline in +x: the person retracts *because* a z move could
+///   hit the cell before they know which side it is on. Letting a force move them in z during
+///   that move defeats its purpose and drags the needle across the zona if it presses on the
+///   cell (a belly contact turned into a tip contact); a person keeps the height at which they
+///   saw the tip clear until it is beside the outline.
+pub(crate) fn hold_phase(phase: Phase) -> bool {
+    matches!(phase, Phase::Start | Phase::Retract)
+}
 
 /// What the hand feels on a force-displaying stylus at one tick.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -220,6 +246,12 @@ pub struct ScriptedOperator {
     look_z_um: f64,
     /// What the hand feels.
     feel: ForceFeeling,
+    /// The hand's deflection off the reference as last felt (proprioception), µm; zero on a
+    /// device without force output.
+    defl_um: Vec3,
+    /// `defl_um` when the last plan was made: a hold keeps the tip where the plan put it, so
+    /// only a deflection since then moves it off, µm.
+    hold_defl_um: Vec3,
     /// Whether the first look (at t = 0) has been taken.
     looked: bool,
     /// Whether the person has settled which side of the focal plane the tip is on; the side
@@ -278,6 +310,8 @@ impl ScriptedOperator {
             known_um: Vec3::zeros(),
             look_z_um: 0.0,
             feel: ForceFeeling::default(),
+            defl_um: Vec3::zeros(),
+            hold_defl_um: Vec3::zeros(),
             looked: false,
             side_known: false,
             side_first: None,
@@ -393,9 +427,20 @@ impl ScriptedOperator {
         self.last_defocus = d;
         let s = self.sigma_defocus(d);
         (
-            self.side * d - img.cell_radius_um + self.z_learned_um,
+            self.side * d - img.cell_radius_um + self.z_learned_um - self.unplanned_z_um(),
             s * s,
         )
+    }
+
+    /// The part of the tip's height the person knows of that is not in `z_est` (which holds the
+    /// height of their plan, committed at each [`Self::plan`]), µm: what they took from the cues
+    /// since the last plan, and the hand's deflection under the force, which they feel
+    /// (proprioception; efference copy for the rest). A height read from the blur is the tip's;
+    /// subtracting this puts it on `z_est`'s footing, so a hand pushed off its intent by the
+    /// force is not mistaken for a wrong estimate or a wrong side (with a compliant hand, 0.8 N
+    /// deflects the tip ~17 µm).
+    fn unplanned_z_um(&self) -> f64 {
+        self.follow_um.z + self.defl_um.z
     }
 
     /// Fuses a look into the z estimate (1-D Kalman update).
@@ -414,6 +459,7 @@ impl ScriptedOperator {
         self.anchor_um = self.intent_um(t);
         self.z_est += self.follow_um.z;
         self.follow_um = Vec3::zeros();
+        self.hold_defl_um = self.defl_um;
         let d = delta.norm();
         if d < 1e-6 {
             self.mv = None;
@@ -456,25 +502,18 @@ impl ScriptedOperator {
         t + dur
     }
 
-    /// One look at the tip's blur: remembered with the z displacement the person knew of then.
+    /// One look at the tip's blur: remembered with the z displacement of the tip the person knew
+    /// of then (what they made and let happen, and the hand's felt deflection).
     fn look_at_blur(&mut self, img: &Image) -> f64 {
         let d = self.see_defocus(img.tip_defocus_um);
         self.last_defocus = d;
-        self.look_z_um = self.known_um.z;
+        self.look_z_um = self.known_tip_z_um();
         d
     }
 
-    /// The side of the focal plane a felt force tells, if it does: the guidance leads toward the
-    /// cell top, so a force with a clear downward direction means the tip is above it (and so above
-    /// the focal plane), a clear upward one that it is below — clear when the perceived elevation
-    /// exceeds the person's direction noise. Only while the tip is seen farther from the focal
-    /// plane than the cell's radius: nearer, a tip below the top may still be above the focal
-    /// plane.
-    fn force_side(&self, defocus_seen_um: f64, radius_um: f64) -> Option<f64> {
-        let f = self.feel.felt?;
-        let elevation = f.direction.z.clamp(-1.0, 1.0).asin();
-        (elevation.abs() > self.traits.force.direction_sd_rad && defocus_seen_um > radius_um)
-            .then(|| -elevation.signum())
+    /// The tip's z displacement since the start as the person knows it, µm.
+    fn known_tip_z_um(&self) -> f64 {
+        self.known_um.z + self.defl_um.z
     }
 
     /// The person settles the side and the height it implies.
@@ -482,7 +521,7 @@ impl ScriptedOperator {
         self.side = side;
         self.side_known = true;
         self.side_first.get_or_insert((side, t));
-        self.z_est = side * defocus_seen_um - radius_um;
+        self.z_est = side * defocus_seen_um - radius_um - self.unplanned_z_um();
         let s = self.sigma_defocus(defocus_seen_um);
         self.z_var = s * s;
     }
@@ -519,15 +558,31 @@ impl ScriptedOperator {
         let sense = self.traits.force;
         self.feel
             .update(t, percept.hand.map(|h| h.force_n), &sense, &mut self.rng);
+        if let Some(d) = percept
+            .hand
+            .map(|h| h.deflection_um)
+            .filter(|d| d.iter().all(|v| v.is_finite()))
+        {
+            self.defl_um = d;
+        } else {
+            self.defl_um = Vec3::zeros();
+        }
         // first-order loops at the person's crossover frequency
         let k = (self.traits.crossover_rad_s * dt).min(1.0);
+        let hold = hold_phase(self.phase);
         let mut taken = Vec3::zeros();
-        if let (Some(_), Some(h)) = (self.feel.felt, percept.hand)
-            && h.deflection_um.iter().all(|v| v.is_finite())
-        {
-            taken += h.deflection_um * k;
+        if self.feel.felt.is_some() && percept.hand.is_some() {
+            taken += if hold {
+                // hold the tip on the plan: undo what moved it off the plan since the plan was
+                // made (the cues taken and a change of the deflection)
+                -(self.follow_um + self.defl_um - self.hold_defl_um) * k
+            } else {
+                // give way: adopt the deflection into the reference
+                self.defl_um * k
+            };
         }
-        if t >= self.p.visual_reaction_s
+        if !hold
+            && t >= self.p.visual_reaction_s
             && let Some(a) = percept.display.and_then(|d| d.assistance_xy_um)
             && a.iter().all(|v| v.is_finite())
         {
@@ -562,57 +617,34 @@ impl ScriptedOperator {
                     self.looked = true;
                     return t + self.pause(true);
                 }
-                let d = self.look_at_blur(img);
-                if let Some(side) = self.force_side(d, r) {
-                    self.settle_side(t, side, d, r);
-                    if side > 0.0 {
-                        // above the cell: nothing is in the way down to the working height
-                        self.phase = Phase::ToHeight;
-                        let goal = self.p.approach_clearance_um;
-                        return self.plan(t, Vec3::new(0.0, 0.0, goal - self.z_est), speed);
-                    }
-                }
-                // the cell may be in the way of a z move: leave its outline first (a tip already
-                // beside the outline needs no retraction)
+                self.look_at_blur(img);
+                // the side is not known yet and the cell may be in the way of a z move: leave
+                // its outline first (a tip already beside the outline needs no retraction)
                 self.phase = Phase::Retract;
                 let goal_x = cell[0] + r + RETRACT_CLEARANCE_UM;
                 let dx = (goal_x - tip[0]).max(0.0);
                 self.plan(t, Vec3::new(dx, cell[1] - tip[1], 0.0), speed)
             }
             Phase::Retract => {
-                let d = self.look_at_blur(img);
-                if !self.side_known
-                    && let Some(side) = self.force_side(d, r)
-                {
-                    self.settle_side(t, side, d, r);
-                }
+                // beside the outline: the blur now, then a z probe against it
+                self.look_at_blur(img);
                 let t1 = t + self.pause(false);
-                if self.side_known {
-                    self.phase = Phase::ToHeight;
-                    self.z_est = self.side * d - r;
-                    let goal = self.p.approach_clearance_um;
-                    return self.plan(t1, Vec3::new(0.0, 0.0, goal - self.z_est), speed);
-                }
                 self.phase = Phase::ProbeZ;
                 self.probe_um = 3.0 * self.p.defocus_jnd_um;
                 self.plan(t1, Vec3::new(0.0, 0.0, self.probe_um), speed)
             }
             Phase::ProbeZ => {
                 let before = self.last_defocus;
-                // what the person knows they moved in z since that look: their probe and the
-                // force they let lead
-                let moved = self.known_um.z - self.look_z_um;
+                // what the person knows the tip moved in z since that look: their probe, the
+                // force they let lead and the change of the hand's deflection they felt
+                let moved = self.known_tip_z_um() - self.look_z_um;
                 let after = self.look_at_blur(img);
                 let change = after - before;
                 let t1 = t + self.pause(false);
-                let side = if change.abs() >= self.p.defocus_jnd_um
-                    && moved.abs() >= self.p.defocus_jnd_um
-                {
+                let side = (change.abs() >= self.p.defocus_jnd_um
+                    && moved.abs() >= self.p.defocus_jnd_um)
                     // blur grew while moving up (or shrank while moving down) → above
-                    Some(change.signum() * moved.signum())
-                } else {
-                    self.force_side(after, r)
-                };
+                    .then(|| change.signum() * moved.signum());
                 let Some(side) = side else {
                     // inconclusive: probe again, larger, in the same direction
                     self.probe_um *= 2.0;
@@ -627,9 +659,11 @@ impl ScriptedOperator {
                 let predicted = self.z_est;
                 self.fuse_z(img);
                 let t1 = t + self.pause(false);
-                // a look that contradicts the belief badly means the side was wrong
+                // a look that contradicts the belief badly means the side was wrong; the look is
+                // the tip's height, the belief the plan's: the person discounts what they know
+                // moved the tip off the plan (the cues taken, the hand's felt deflection)
                 let (z_look, var) = (
-                    self.side * self.last_defocus - r,
+                    self.side * self.last_defocus - r - self.unplanned_z_um(),
                     self.sigma_defocus(self.last_defocus).powi(2),
                 );
                 if (z_look - predicted).abs()
@@ -637,7 +671,7 @@ impl ScriptedOperator {
                 {
                     self.side = -self.side;
                     self.sign_flips += 1;
-                    self.z_est = self.side * self.last_defocus - r;
+                    self.z_est = self.side * self.last_defocus - r - self.unplanned_z_um();
                     self.z_var = var;
                 }
                 let goal = self.p.approach_clearance_um;
@@ -858,33 +892,159 @@ mod tests {
     }
 
     #[test]
-    fn force_as_the_only_depth_cue_resolves_the_side_and_without_it_nothing_does() {
+    fn a_felt_force_alone_does_not_settle_the_side_and_does_not_mislead_the_probe() {
         let down = Vec3::new(0.1, 0.0, -0.8);
-        // the blur never changes: defocus is useless, the display is off
+        // the blur never changes: defocus is useless, the display is off; a force whose
+        // direction the person could read as "toward the cell top" settles nothing — that
+        // reading needs knowing how the assistance builds its force
         let useless = Some(2.0 * R);
-        let with_force = resolved(Some(down), useless, 20.0).expect("the force resolves it");
-        assert!(
-            with_force.iter().all(|&(side, t)| side == 1.0 && t < 3.5),
-            "{with_force:?}"
-        );
-        // a force below the detection threshold is no cue, nor is a device without force
-        assert_eq!(resolved(Some(down * 1.25e-4), useless, 20.0), None);
+        assert_eq!(resolved(Some(down), useless, 20.0), None);
         assert_eq!(resolved(None, useless, 20.0), None);
-        // with the blur informative too, the force still settles it sooner than the z probe
-        let probe = resolved(None, None, 30.0).expect("the probe resolves it");
-        let both = resolved(Some(down), None, 30.0).unwrap();
-        for ((_, p), (side, f)) in probe.iter().zip(&both) {
+        // with the blur informative, the probe settles it, and which way the force points has
+        // no say in what the person concludes or when (the force moves nothing here: no
+        // deflection)
+        let up = Vec3::new(0.1, 0.0, 0.8);
+        let with_down = resolved(Some(down), None, 30.0).expect("the probe resolves it");
+        let with_up = resolved(Some(up), None, 30.0).expect("the probe resolves it");
+        assert_eq!(with_down, with_up);
+    }
+
+    /// The tip's z (µm from the start) at every tick of a person on an ideal device whose hand a
+    /// constant force deflects by `deflection` µm, with the phase of that tick.
+    fn held_tip_z(name: &str, deflection: Vec3, secs: f64) -> Vec<(f64, Phase, f64)> {
+        let mut op = ScriptedOperator::new(profile(name), ChaCha8Rng::seed_from_u64(2));
+        let start = Vec3::new(0.0, 0.0, R + 150.0);
+        let mut out = Vec::new();
+        for k in 0..(secs / 0.04).round() as usize {
+            let t = k as f64 * 0.04;
+            let tip = start + op.intent_um(t) + deflection;
+            let image = Image {
+                t_s: t,
+                tip_xy_um: [tip.x, tip.y],
+                cell_xy_um: [0.0, 0.0],
+                cell_radius_um: R,
+                tip_defocus_um: tip.z.abs(),
+                polar_body_y_um: 30.0,
+            };
+            let percept = Percept {
+                image: &image,
+                display: None,
+                hand: Some(HandFeel {
+                    force_n: deflection.normalize() * 0.8,
+                    deflection_um: deflection,
+                }),
+            };
+            op.tick(t, &percept, Vec3::repeat(250.0));
+            out.push((t, op.phase(), tip.z - start.z));
+        }
+        out
+    }
+
+    #[test]
+    fn during_the_first_pause_the_person_holds_the_tip_against_the_force() {
+        // a force pushing the hand 10 µm up, felt after the reaction time: the person pushes back
+        // (old behaviour: they adopted it at their crossover rate and drifted ~50 µm up during
+        // a novice's 1.6 s pause)
+        let up = Vec3::new(0.0, 0.0, 10.0);
+        for name in ["A", "B", "C", "D", "E", "F", "expert"] {
+            let run = held_tip_z(name, up, 3.0);
+            let start: Vec<_> = run.iter().filter(|s| s.1 == Phase::Start).collect();
+            assert!(start.len() > 5, "{name}");
+            let worst = start.iter().map(|s| s.2.abs()).fold(0.0, f64::max);
+            assert!(worst <= 10.0 + 1e-9, "{name}: the tip went {worst} µm off");
+            // from the reaction time on, the deflection is undone at the crossover rate
+            let tr = profile(name).traits();
+            let end = start.last().unwrap();
+            let bound = 10.0 * (-tr.crossover_rad_s * (end.0 - tr.force.reaction_s - 0.08)).exp();
             assert!(
-                *side == 1.0 && f < p,
-                "force {f} s not sooner than probe {p} s"
+                end.2 > -1e-9 && end.2 < bound + 0.1,
+                "{name}: {} µm off at {} s (bound {bound})",
+                end.2,
+                end.0
             );
         }
     }
 
-    /// Operator C who never decides (only the continuous part acts), and a still image.
+    #[test]
+    fn the_retract_keeps_the_height_the_person_saw_clear() {
+        // during the +x retract (the cell may be in the way of any z move) a force on the hand
+        // does not move the tip in z: it stays at the height it had when the retract began
+        // (old behaviour: the person let the force lead and pressed the needle onto the cell
+        // while dragging it along x)
+        for dir in [1.0, -1.0] {
+            let f = Vec3::new(0.0, 0.0, 10.0 * dir);
+            for name in ["A", "B", "C", "D", "E", "F", "expert"] {
+                let run = held_tip_z(name, f, 6.0);
+                let retract: Vec<_> = run.iter().filter(|s| s.1 == Phase::Retract).collect();
+                assert!(retract.len() > 3, "{name}");
+                let z0 = retract[0].2;
+                for s in &retract {
+                    assert!(
+                        (s.2 - z0).abs() < 1.0,
+                        "{name}: {} µm at {} s",
+                        s.2 - z0,
+                        s.0
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn a_felt_deflection_is_not_read_as_a_wrong_side() {
+        // the expert, side known (above), going to the working height; the force pushes the
+        // hand 17 µm (0.8 N on the expert's compliant hand) and the blur shows the tip there.
+        // The person feels their hand moved and discounts it: no reversal (old behaviour: the
+        // look "contradicted" the belief by 17 µm and the side flipped)
+        for dz in [17.0, -17.0] {
+            let mut p = profile("expert");
+            p.defocus_noise_um = 0.0;
+            p.defocus_weber = 0.0;
+            p.defocus_bias_sd_um = 0.0;
+            let mut op = ScriptedOperator::new(p, ChaCha8Rng::seed_from_u64(5));
+            op.phase = Phase::ToHeight;
+            op.side = 1.0;
+            op.side_known = true;
+            op.looked = true;
+            op.z_est = 40.0;
+            op.z_var = 1.0;
+            op.last_tick_s = 1.0;
+            let tip_z_over_top = op.z_est + dz;
+            let image = Image {
+                t_s: 1.0,
+                tip_xy_um: [R + 20.0, 0.0],
+                cell_xy_um: [0.0, 0.0],
+                cell_radius_um: R,
+                tip_defocus_um: R + tip_z_over_top,
+                polar_body_y_um: 30.0,
+            };
+            let percept = Percept {
+                image: &image,
+                display: None,
+                hand: Some(HandFeel {
+                    force_n: Vec3::new(0.0, 0.0, 0.8 * dz.signum()),
+                    deflection_um: Vec3::new(0.0, 0.0, dz),
+                }),
+            };
+            op.tick(1.0, &percept, Vec3::repeat(250.0));
+            assert_eq!(op.side_reversals(), 0, "{dz}");
+            assert_eq!(op.side_belief(), Some(1.0));
+            // the plan's height is the tip's minus the deflection, and the plan goes from there
+            // to the working height
+            assert!(
+                (op.z_est - op.p.approach_clearance_um).abs() < 1e-9,
+                "{}",
+                op.z_est
+            );
+        }
+    }
+
+    /// Operator C who never decides (only the continuous part acts) while executing a plan (a
+    /// phase where they follow the cues), and a still image.
     fn continuous_only() -> (ScriptedOperator, Image) {
         let mut op = ScriptedOperator::new(profile("C"), ChaCha8Rng::seed_from_u64(1));
         op.next_decision_s = f64::INFINITY;
+        op.phase = Phase::Advance;
         let image = Image {
             t_s: 0.0,
             tip_xy_um: [0.0, 0.0],
