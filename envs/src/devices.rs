@@ -27,15 +27,24 @@ impl DeviceKind {
     }
 }
 
+/// Top speed of the rig's motorised micromanipulator that carries the injection pipette, µm/s:
+/// the pipette moves no faster than this whatever device commands it (the paper's haptic device
+/// replaces the joystick, not the manipulator: "this manipulation of the haptic device is reflected
+/// in the actual injection pipette manipulation", III). 250 µm/s: the order of the "fine" speed
+/// range of hydraulic/motorised ICSI manipulators (e.g. Narishige MMO-202ND, Eppendorf
+/// TransferMan 4r in its proportional mode), the speed the joystick reaches at full stick
+/// deflection ([`JoystickConfig::max_speed_xy_um_s`]); fast enough to cross the 300 µm start
+/// offset in about 2 s, slow enough for micrometre positioning. The speed values above are not
+/// checked against the manufacturers' datasheets.
+pub const MANIPULATOR_TOP_SPEED_UM_S: f64 = 250.0;
+
 /// Joystick configuration: a 2-D stick for x, y and a rotating knob on top for z, all rate
 /// (velocity) control, no force output (paper III-A, Fig. 3).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct JoystickConfig {
-    /// Pipette speed at full stick deflection, µm/s. 250 µm/s: the order of the "fine" speed
-    /// range of hydraulic/motorised ICSI joysticks (e.g. Narishige MMO-202ND, Eppendorf
-    /// TransferMan 4r in its proportional mode); fast enough to cross the 300 µm start offset in
-    /// about 2 s, slow enough for micrometre positioning.
+    /// Pipette speed at full stick deflection, µm/s; default the manipulator's top speed,
+    /// [`MANIPULATOR_TOP_SPEED_UM_S`].
     pub max_speed_xy_um_s: f64,
     /// Pipette z speed at full knob rotation rate, µm/s (same reasoning; knobs are slower).
     pub max_speed_z_um_s: f64,
@@ -49,7 +58,7 @@ pub struct JoystickConfig {
 impl Default for JoystickConfig {
     fn default() -> Self {
         Self {
-            max_speed_xy_um_s: 250.0,
+            max_speed_xy_um_s: MANIPULATOR_TOP_SPEED_UM_S,
             max_speed_z_um_s: 200.0,
             dead_band: 0.02,
             half_travel_mm: 20.0,
@@ -212,6 +221,38 @@ impl HapticConfig {
     }
 }
 
+/// The manipulator under a position-control device: it drives the pipette toward the position
+/// the device commands at no more than [`MANIPULATOR_TOP_SPEED_UM_S`] (the vector speed), so a
+/// stylus moved faster than that leaves the pipette lagging until it catches up.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Manipulator {
+    at_um: Vec3,
+}
+
+impl Manipulator {
+    /// A manipulator holding the pipette at `start_um`.
+    pub fn new(start_um: Vec3) -> Self {
+        Self { at_um: start_um }
+    }
+
+    /// Moves the pipette toward `target_um` for one tick of `dt_s`; returns where it is, µm.
+    /// A non-finite target holds the pipette.
+    pub fn follow(&mut self, target_um: &Vec3, dt_s: f64) -> Vec3 {
+        if target_um.iter().all(|v| v.is_finite()) {
+            let step = target_um - self.at_um;
+            let cap = MANIPULATOR_TOP_SPEED_UM_S * dt_s.max(0.0);
+            let n = step.norm();
+            self.at_um += if n > cap { step * (cap / n) } else { step };
+        }
+        self.at_um
+    }
+
+    /// The pipette position, µm.
+    pub fn position(&self) -> Vec3 {
+        self.at_um
+    }
+}
+
 /// Mechanical impedance of the operator's hand on the stylus (a spring–damper toward the
 /// person's reference — the hand position they intend — plus the hand's mass), the standard
 /// model of arm/hand impedance (Hogan, ASME J. Dyn. Syst. Meas. Control 107, 1985;
@@ -354,6 +395,36 @@ mod tests {
         assert!((q - Vec3::new(100.0, -50.0, 0.0)).norm() < 1e-9);
         // NaN releases the stick
         assert_eq!(k.update(Vec3::new(f64::NAN, 0.0, 0.0), 1.0), q);
+    }
+
+    #[test]
+    fn the_manipulator_never_exceeds_its_top_speed_and_catches_up() {
+        assert_eq!(MANIPULATOR_TOP_SPEED_UM_S, 250.0);
+        assert_eq!(
+            JoystickConfig::default().max_speed_xy_um_s,
+            MANIPULATOR_TOP_SPEED_UM_S
+        );
+        let mut m = Manipulator::new(Vec3::zeros());
+        // a jump of 300 µm on every axis: the pipette moves 10 µm per 40 ms tick along it
+        let goal = Vec3::new(300.0, -300.0, 300.0);
+        let mut last = m.position();
+        for _ in 0..60 {
+            let p = m.follow(&goal, 0.04);
+            assert!((p - last).norm() <= MANIPULATOR_TOP_SPEED_UM_S * 0.04 + 1e-9);
+            last = p;
+        }
+        let d = goal.norm();
+        let ticks = (d / (MANIPULATOR_TOP_SPEED_UM_S * 0.04)).ceil() as usize;
+        let mut n = Manipulator::new(Vec3::zeros());
+        for _ in 0..ticks - 1 {
+            n.follow(&goal, 0.04);
+        }
+        assert!(
+            (n.position() - goal).norm() > 1.0,
+            "not there one tick early"
+        );
+        assert_eq!(n.follow(&goal, 0.04), goal, "there on time");
+        assert_eq!(n.follow(&Vec3::new(f64::NAN, 0.0, 0.0), 0.04), goal);
     }
 
     fn hand() -> HandImpedance {

@@ -8,7 +8,7 @@ use microassist_sim::{Command, ContactClass, SceneInit, SimConfig, TickReport, W
 
 use crate::attempts::{Attempt, AttemptTracker};
 use crate::contract::Info;
-use crate::devices::{DeviceKind, HapticStylus, Joystick};
+use crate::devices::{DeviceKind, HapticStylus, Joystick, MANIPULATOR_TOP_SPEED_UM_S, Manipulator};
 use crate::metrics::{MetricsAccumulator, TaskMetrics};
 use crate::operator::{HandFeel, Percept, ScriptedOperator};
 use crate::sensors::{CameraTracker, Display, Encoders, Microscope, TrackerReading, Truth};
@@ -115,7 +115,8 @@ impl AssistAction {
 
 enum Hand {
     Joystick(Joystick),
-    Haptic(HapticStylus),
+    /// The stylus and the manipulator that carries the pipette where it points.
+    Haptic(HapticStylus, Manipulator),
 }
 
 /// The running task: world, sensors, operator and device, attempts and metrics. Both envs and
@@ -338,18 +339,19 @@ impl Episode {
                 let d = j.deflection_for(&v) + tremor;
                 j.update(d, dt)
             }
-            Hand::Haptic(h) => {
-                // position control: no device speed limit; Fitts' law sets the movement time
-                op.tick(t0, &percept, Vec3::repeat(f64::INFINITY));
+            Hand::Haptic(h, m) => {
+                // position control: Fitts' law sets the movement time, and the manipulator's top
+                // speed, which the person sees the pipette keep to, bounds it
+                op.tick(t0, &percept, Vec3::repeat(MANIPULATOR_TOP_SPEED_UM_S));
                 let scale = h.config().um_per_mm;
                 let op = &*op;
                 let reference = |t| op.intent_um(t) / scale + op.tremor_mm(t);
-                let tip = h.update(t0, dt, &action.force_n, reference);
+                let target = h.update(t0, dt, &action.force_n, reference);
                 self.feel = Some(HandFeel {
                     force_n: h.applied_force_n(&action.force_n),
                     deflection_um: h.deflection_um(&reference(t0 + dt)),
                 });
-                tip
+                m.follow(&target, dt)
             }
         };
         let open = op.attempt_open();
@@ -374,13 +376,13 @@ impl Episode {
         let t0 = self.world.report().t_s;
         let tip = match self.hand.as_mut() {
             Some(Hand::Joystick(j)) => j.update(*command, dt),
-            Some(Hand::Haptic(h)) => {
-                let tip = h.update(t0, dt, force_n, |_| *command);
+            Some(Hand::Haptic(h, m)) => {
+                let target = h.update(t0, dt, force_n, |_| *command);
                 self.feel = Some(HandFeel {
                     force_n: h.applied_force_n(force_n),
                     deflection_um: h.deflection_um(command),
                 });
-                tip
+                m.follow(&target, dt)
             }
             None => {
                 return Err(EnvError::BadAction(
@@ -579,10 +581,13 @@ pub fn run_task(
 fn hand_for(spec: &TaskSpec, tip: Vec3) -> Hand {
     match spec.device {
         DeviceKind::Joystick => Hand::Joystick(Joystick::new(spec.env.joystick.clone(), tip)),
-        DeviceKind::Haptic => Hand::Haptic(HapticStylus::new(
-            spec.env.haptic.clone(),
-            spec.operator.traits().hand.impedance(),
-            tip,
-        )),
+        DeviceKind::Haptic => Hand::Haptic(
+            HapticStylus::new(
+                spec.env.haptic.clone(),
+                spec.operator.traits().hand.impedance(),
+                tip,
+            ),
+            Manipulator::new(tip),
+        ),
     }
 }

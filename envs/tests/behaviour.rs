@@ -461,6 +461,40 @@ fn no_operator_code_branches_on_the_condition() {
     assert_ne!(bare.samples, runs[0].samples);
 }
 
+/// On the haptic device the pipette is carried by the rig's manipulator: it never moves faster
+/// than the manipulator's top speed, whoever holds the stylus and whatever force acts on it (old
+/// behaviour: position control had no speed limit, Fitts' law alone set the movement time).
+#[test]
+fn the_pipette_under_the_haptic_device_never_exceeds_the_manipulator_top_speed() {
+    use microassist_envs::devices::MANIPULATOR_TOP_SPEED_UM_S;
+    let mut fastest: f64 = 0.0;
+    for name in ["expert", "E"] {
+        for h in [300.0, -300.0, 150.0] {
+            let s = spec(name, DeviceKind::Haptic, h, 11);
+            for assisted in [false, true] {
+                let mut c = Fixed { name: "c" };
+                let out = if assisted {
+                    run_task(&s, Some(&mut c), Detail::Samples).unwrap()
+                } else {
+                    run_task(&s, None, Detail::Samples).unwrap()
+                };
+                for w in out.samples.windows(2) {
+                    let dt = w[1].t_s - w[0].t_s;
+                    let v = (w[1].pipette_um - w[0].pipette_um).norm() / dt;
+                    fastest = fastest.max(v);
+                    assert!(
+                        v <= MANIPULATOR_TOP_SPEED_UM_S * (1.0 + 1e-9),
+                        "{name} from {h} µm: {v} µm/s at {} s",
+                        w[1].t_s
+                    );
+                }
+            }
+        }
+    }
+    // the limit binds: the expert moves at the manipulator's top speed on a long move
+    assert!(fastest > 0.9 * MANIPULATOR_TOP_SPEED_UM_S, "{fastest}");
+}
+
 /// Every start is outside the cell with the stated clearance: the paper's heights, and 0 µm with
 /// the tip level with the cell top, not in it — for cells across the porcine size range.
 #[test]
