@@ -43,7 +43,8 @@ pub struct OperatorProfile {
     pub fitts_a_s: f64,
     /// Fitts' law slope, s/bit (0.1–0.25 s/bit for rate-controlled devices, MacKenzie 1992).
     pub fitts_b_s_per_bit: f64,
-    /// Fraction of the joystick's top speed this person is willing to use (0, 1].
+    /// Fraction of the manipulator's top speed (`devices::MANIPULATOR_TOP_SPEED_UM_S`, the
+    /// pipette's top speed on either device) this person is willing to move the pipette at (0, 1].
     pub speed_fraction: f64,
     // ---- perception ----
     /// σ of the perceived tip defocus at zero defocus, µm.
