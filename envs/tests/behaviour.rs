@@ -461,6 +461,65 @@ fn no_operator_code_branches_on_the_condition() {
     assert_ne!(bare.samples, runs[0].samples);
 }
 
+/// A controller that pushes the hand straight up with 0.8 N and shows nothing.
+struct PushUp;
+
+impl microassist_policies::Controller for PushUp {
+    fn name(&self) -> &'static str {
+        "push_up"
+    }
+    fn reset(&mut self, _first: &microassist_policies::ControllerInput) {}
+    fn step(
+        &mut self,
+        input: &microassist_policies::ControllerInput,
+    ) -> microassist_policies::ControllerOutput {
+        microassist_policies::ControllerOutput {
+            force_n: microassist_envs::Vec3::new(0.0, 0.0, 0.8),
+            ..microassist_policies::ControllerOutput::idle(
+                input.pipette_um,
+                microassist_policies::Faults::NONE,
+            )
+        }
+    }
+}
+
+/// Novice B (and others) under the cell (−150 µm) with a force pushing the hand up toward it:
+/// the force pushes the hand into the cell before anyone could react (the hand's mechanics, within
+/// the reaction time), but the person holds against it while they look and decide, brings the
+/// hand back before the +x retract, and the retract does not touch the cell (old behaviour: they
+/// let the force lead before they had a plan, drifted up into the cell's underside and dragged
+/// the needle across it on the retract).
+#[test]
+fn a_force_toward_the_cell_does_not_carry_the_needle_into_it_before_the_first_plan() {
+    use microassist_policies::schema::ContactLabel;
+    for name in ["B", "A", "E", "expert"] {
+        for seed in [1, 2, 3] {
+            let s = TaskSpec {
+                time_limit_s: 15.0,
+                ..spec(name, DeviceKind::Haptic, -150.0, seed)
+            };
+            let out = run_task(&s, Some(&mut PushUp), Detail::Samples).unwrap();
+            let in_phase = |p: &str| -> Vec<_> {
+                out.samples
+                    .iter()
+                    .filter(|x| x.phase.as_deref() == Some(p))
+                    .collect()
+            };
+            let (start, retract) = (in_phase("start"), in_phase("retract"));
+            assert!(start.len() > 5 && retract.len() > 5, "{name} seed {seed}");
+            for x in start.last().into_iter().chain(&retract) {
+                assert_eq!(
+                    x.contact,
+                    Some(ContactLabel::None),
+                    "{name} seed {seed} at {} s ({:?})",
+                    x.t_s,
+                    x.phase
+                );
+            }
+        }
+    }
+}
+
 /// On the haptic device the pipette is carried by the rig's manipulator: it never moves faster
 /// than the manipulator's top speed, whoever holds the stylus and whatever force acts on it (old
 /// behaviour: position control had no speed limit, Fitts' law alone set the movement time).

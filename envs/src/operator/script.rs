@@ -64,6 +64,12 @@ const ROLL_SEEN_RAD: f64 = 3.0 * PI / 180.0;
 const PUSH_SEEN_UM: f64 = 3.0;
 /// z sub-movements end when the estimate is within this of the goal, µm.
 const Z_TOLERANCE_UM: f64 = 4.0;
+/// The hand is back where the person holds it when its felt offset is within this, µm at the
+/// pipette (0.4 mm at the stylus at 5 µm/mm): half the 4 µm z tolerance the person works to
+/// (`Z_TOLERANCE_UM`), so a retract that waits for it starts within the ~11 µm gap of the closest
+/// start under the cell (−150 µm) with a wide margin. A modelling choice, not a measured
+/// proprioceptive threshold.
+const HOLD_SETTLED_UM: f64 = 2.0;
 /// Time for a careful look at the image, s, charged per look beyond the first.
 const LOOK_S: f64 = 0.1;
 
@@ -249,9 +255,10 @@ pub struct ScriptedOperator {
     /// The hand's deflection off the reference as last felt (proprioception), µm; zero on a
     /// device without force output.
     defl_um: Vec3,
-    /// `defl_um` when the last plan was made: a hold keeps the tip where the plan put it, so
-    /// only a deflection since then moves it off, µm.
-    hold_defl_um: Vec3,
+    /// What the person pushed back against the force while holding, committed into the anchor
+    /// at a plan, µm: the tip's offset from where the plans alone put it is this, plus what was
+    /// taken since the last plan, plus the hand's deflection.
+    held_um: Vec3,
     /// Whether the first look (at t = 0) has been taken.
     looked: bool,
     /// Whether the person has settled which side of the focal plane the tip is on; the side
@@ -311,7 +318,7 @@ impl ScriptedOperator {
             look_z_um: 0.0,
             feel: ForceFeeling::default(),
             defl_um: Vec3::zeros(),
-            hold_defl_um: Vec3::zeros(),
+            held_um: Vec3::zeros(),
             looked: false,
             side_known: false,
             side_first: None,
@@ -458,8 +465,10 @@ impl ScriptedOperator {
         // knows how far the cues moved them in z (they let it happen), as for planned moves below
         self.anchor_um = self.intent_um(t);
         self.z_est += self.follow_um.z;
+        if hold_phase(self.phase) {
+            self.held_um += self.follow_um;
+        }
         self.follow_um = Vec3::zeros();
-        self.hold_defl_um = self.defl_um;
         let d = delta.norm();
         if d < 1e-6 {
             self.mv = None;
@@ -509,6 +518,12 @@ impl ScriptedOperator {
         self.last_defocus = d;
         self.look_z_um = self.known_tip_z_um();
         d
+    }
+
+    /// How far the tip is off where the plans alone put it, as the person knows it (their
+    /// push-back, what they took from the cues, the felt deflection), µm; used while holding.
+    fn off_plan_um(&self) -> Vec3 {
+        self.held_um + self.follow_um + self.defl_um
     }
 
     /// The tip's z displacement since the start as the person knows it, µm.
@@ -573,9 +588,8 @@ impl ScriptedOperator {
         let mut taken = Vec3::zeros();
         if self.feel.felt.is_some() && percept.hand.is_some() {
             taken += if hold {
-                // hold the tip on the plan: undo what moved it off the plan since the plan was
-                // made (the cues taken and a change of the deflection)
-                -(self.follow_um + self.defl_um - self.hold_defl_um) * k
+                // hold the tip where the plans alone put it: push back what moved it off
+                -self.off_plan_um() * k
             } else {
                 // give way: adopt the deflection into the reference
                 self.defl_um * k
@@ -616,6 +630,12 @@ impl ScriptedOperator {
                     // and felt by then
                     self.looked = true;
                     return t + self.pause(true);
+                }
+                // a hand the force pushed off is brought back before the retract starts: the
+                // start was clear of the cell, a pushed-off one may press on it (a person does
+                // not set off along the zona with the needle pressed onto it)
+                if self.feel.felt.is_some() && self.off_plan_um().norm() > HOLD_SETTLED_UM {
+                    return t + LOOK_S;
                 }
                 self.look_at_blur(img);
                 // the side is not known yet and the cell may be in the way of a z move: leave
@@ -967,22 +987,22 @@ mod tests {
 
     #[test]
     fn the_retract_keeps_the_height_the_person_saw_clear() {
-        // during the +x retract (the cell may be in the way of any z move) a force on the hand
-        // does not move the tip in z: it stays at the height it had when the retract began
-        // (old behaviour: the person let the force lead and pressed the needle onto the cell
-        // while dragging it along x)
+        // the +x retract (the cell may be in the way of any z move) starts only once the hand
+        // is back where the person holds it, and a force on the hand does not move the tip in z
+        // during it: it stays at the start height the person saw clear (old behaviour: the
+        // person let the force lead and pressed the needle onto the cell while dragging it
+        // along x)
         for dir in [1.0, -1.0] {
             let f = Vec3::new(0.0, 0.0, 10.0 * dir);
             for name in ["A", "B", "C", "D", "E", "F", "expert"] {
                 let run = held_tip_z(name, f, 6.0);
                 let retract: Vec<_> = run.iter().filter(|s| s.1 == Phase::Retract).collect();
                 assert!(retract.len() > 3, "{name}");
-                let z0 = retract[0].2;
                 for s in &retract {
                     assert!(
-                        (s.2 - z0).abs() < 1.0,
+                        s.2.abs() <= HOLD_SETTLED_UM + 1e-9,
                         "{name}: {} µm at {} s",
-                        s.2 - z0,
+                        s.2,
                         s.0
                     );
                 }
