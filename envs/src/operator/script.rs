@@ -90,7 +90,8 @@ const LOOK_S: f64 = 0.1;
 ///   hit the cell before they know which side it is on. Letting a force move them in z during
 ///   that move defeats its purpose and drags the needle across the zona if it presses on the
 ///   cell (a belly contact turned into a tip contact); a person keeps the height at which they
-///   saw the tip clear until it is beside the outline.
+///   saw the tip clear until it is beside the outline, and sets off only once a hand the force
+///   pushed off is back there (within [`HOLD_SETTLED_UM`], checked at the end of `Start`).
 pub(crate) fn hold_phase(phase: Phase) -> bool {
     matches!(phase, Phase::Start | Phase::Retract)
 }
