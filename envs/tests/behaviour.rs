@@ -461,6 +461,99 @@ fn no_operator_code_branches_on_the_condition() {
     assert_ne!(bare.samples, runs[0].samples);
 }
 
+/// A controller that pushes the hand straight up with 0.8 N and shows nothing.
+struct PushUp;
+
+impl microassist_policies::Controller for PushUp {
+    fn name(&self) -> &'static str {
+        "push_up"
+    }
+    fn reset(&mut self, _first: &microassist_policies::ControllerInput) {}
+    fn step(
+        &mut self,
+        input: &microassist_policies::ControllerInput,
+    ) -> microassist_policies::ControllerOutput {
+        microassist_policies::ControllerOutput {
+            force_n: microassist_envs::Vec3::new(0.0, 0.0, 0.8),
+            ..microassist_policies::ControllerOutput::idle(
+                input.pipette_um,
+                microassist_policies::Faults::NONE,
+            )
+        }
+    }
+}
+
+/// Novice B (and others) under the cell (−150 µm) with a force pushing the hand up toward it:
+/// the force pushes the hand into the cell before anyone could react (the hand's mechanics, within
+/// the reaction time), but the person holds against it while they look and decide, brings the
+/// hand back before the +x retract, and the retract does not touch the cell (old behaviour: they
+/// let the force lead before they had a plan, drifted up into the cell's underside and dragged
+/// the needle across it on the retract).
+#[test]
+fn a_force_toward_the_cell_does_not_carry_the_needle_into_it_before_the_first_plan() {
+    use microassist_policies::schema::ContactLabel;
+    for name in ["B", "A", "E", "expert"] {
+        for seed in [1, 2, 3] {
+            let s = TaskSpec {
+                time_limit_s: 15.0,
+                ..spec(name, DeviceKind::Haptic, -150.0, seed)
+            };
+            let out = run_task(&s, Some(&mut PushUp), Detail::Samples).unwrap();
+            let in_phase = |p: &str| -> Vec<_> {
+                out.samples
+                    .iter()
+                    .filter(|x| x.phase.as_deref() == Some(p))
+                    .collect()
+            };
+            let (start, retract) = (in_phase("start"), in_phase("retract"));
+            assert!(start.len() > 5 && retract.len() > 5, "{name} seed {seed}");
+            for x in start.last().into_iter().chain(&retract) {
+                assert_eq!(
+                    x.contact,
+                    Some(ContactLabel::None),
+                    "{name} seed {seed} at {} s ({:?})",
+                    x.t_s,
+                    x.phase
+                );
+            }
+        }
+    }
+}
+
+/// On the haptic device the pipette is carried by the rig's manipulator: it never moves faster
+/// than the manipulator's top speed, whoever holds the stylus and whatever force acts on it (old
+/// behaviour: position control had no speed limit, Fitts' law alone set the movement time).
+#[test]
+fn the_pipette_under_the_haptic_device_never_exceeds_the_manipulator_top_speed() {
+    use microassist_envs::devices::MANIPULATOR_TOP_SPEED_UM_S;
+    let mut fastest: f64 = 0.0;
+    for name in ["expert", "E"] {
+        for h in [300.0, -300.0, 150.0] {
+            let s = spec(name, DeviceKind::Haptic, h, 11);
+            for assisted in [false, true] {
+                let mut c = Fixed { name: "c" };
+                let out = if assisted {
+                    run_task(&s, Some(&mut c), Detail::Samples).unwrap()
+                } else {
+                    run_task(&s, None, Detail::Samples).unwrap()
+                };
+                for w in out.samples.windows(2) {
+                    let dt = w[1].t_s - w[0].t_s;
+                    let v = (w[1].pipette_um - w[0].pipette_um).norm() / dt;
+                    fastest = fastest.max(v);
+                    assert!(
+                        v <= MANIPULATOR_TOP_SPEED_UM_S * (1.0 + 1e-9),
+                        "{name} from {h} µm: {v} µm/s at {} s",
+                        w[1].t_s
+                    );
+                }
+            }
+        }
+    }
+    // the limit binds: the expert moves at the manipulator's top speed on a long move
+    assert!(fastest > 0.9 * MANIPULATOR_TOP_SPEED_UM_S, "{fastest}");
+}
+
 /// Every start is outside the cell with the stated clearance: the paper's heights, and 0 µm with
 /// the tip level with the cell top, not in it — for cells across the porcine size range.
 #[test]
