@@ -19,7 +19,9 @@ const ALLOWED: &[(&str, &[&str])] = &[
     ("io", &["core", "sim", "envs", "policies", "training"]),
     (
         "bench",
-        &["core", "sim", "envs", "policies", "training", "report", "io"],
+        &[
+            "core", "sim", "envs", "policies", "training", "report", "io",
+        ],
     ),
     ("python", &["bench", "io", "envs", "policies", "sim"]),
 ];

@@ -9,6 +9,7 @@ use std::time::Duration;
 
 use nalgebra::{UnitQuaternion, Vector3};
 
+pub use crate::command::ManipulatorCommand;
 use crate::error::DeviceError;
 
 /// Where a sample comes from in time.
@@ -95,25 +96,6 @@ pub struct ManipulatorCapabilities {
     pub travel_max_um: Vector3<f64>,
     /// Rate at which fresh position samples arrive, Hz.
     pub rate_hz: f64,
-}
-
-/// A command to a manipulator.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum ManipulatorCommand {
-    /// Stop all axes now.
-    Stop,
-    /// Move to a position, µm, at no more than `speed_um_s`.
-    MoveTo {
-        /// Target, µm, camera frame.
-        target_um: Vector3<f64>,
-        /// Speed bound, µm/s.
-        speed_um_s: f64,
-    },
-    /// Move at a velocity, µm/s, until the next command.
-    Velocity {
-        /// Velocity, µm/s, camera frame.
-        velocity_um_s: Vector3<f64>,
-    },
 }
 
 /// A micromanipulator carrying one pipette (one for the injection, one for the holding pipette).

@@ -82,6 +82,7 @@
 
 pub mod bridge;
 pub mod clock;
+pub mod command;
 pub mod config;
 pub mod device;
 pub mod error;

@@ -21,7 +21,7 @@
 
 use nalgebra::Vector3;
 
-use crate::device::ManipulatorCommand;
+use crate::command::ManipulatorCommand;
 
 /// Frame magic, ASCII "MABR" (microassist bridge).
 pub const MAGIC: [u8; 4] = *b"MABR";

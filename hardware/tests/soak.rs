@@ -13,8 +13,8 @@ mod common;
 
 use microassist_hardware::kinematic::{KinematicRig, StylusScript};
 use microassist_hardware::{RtLoop, VirtualClock};
-use microassist_policies::Vec3;
 use microassist_policies::alloc_count::{CountingAlloc, allocations, is_counting};
+use microassist_policies::{AssistParams, Vec3};
 
 #[global_allocator]
 static GLOBAL: CountingAlloc = CountingAlloc;
@@ -22,7 +22,8 @@ static GLOBAL: CountingAlloc = CountingAlloc;
 #[test]
 fn soak_100k_ticks_no_overrun_no_allocation_force_within_clamp() {
     let mut cfg = common::fast_config();
-    // Below the controller's f_max = 0.8 N, so the clamp binds and is what the test checks.
+    // The rig's ceiling at 0.6 N and the controller's f_max at it (the loop refuses an f_max
+    // above the ceiling): saturated forces sit at the clamp, which is what the test checks.
     cfg.limits.force_clamp_n = 0.6;
     let script = StylusScript::Strokes {
         centre_mm: Vec3::zeros(),
@@ -42,7 +43,10 @@ fn soak_100k_ticks_no_overrun_no_allocation_force_within_clamp() {
         &cfg,
         VirtualClock::new(),
         rig,
-        common::controller_c(),
+        common::controller_c_with(AssistParams {
+            f_max_n: 0.6,
+            ..AssistParams::default()
+        }),
         Some(log),
     )
     .unwrap();

@@ -51,6 +51,7 @@ logs every episode that ends — the 3-D scene, the display, timelines of ‖F�
 from __future__ import annotations
 
 import math
+import os
 
 import gymnasium as gym
 import numpy as np
@@ -142,11 +143,20 @@ class AssistEnv(_Base):
         action="vector",
         render_mode=None,
         rrd=None,
+        assistance=None,
     ):
         recording = self._render_setup(render_mode, rrd)
         self._native = _native.AssistEnv(
-            **assist_arguments(
-                operator, condition, models, operators, device, initial_height_um, time_limit_s, action
+            assist_arguments(
+                operator,
+                condition,
+                models,
+                operators,
+                device,
+                initial_height_um,
+                time_limit_s,
+                action,
+                assistance,
             ),
             **recording,
         )
@@ -161,11 +171,39 @@ class AssistEnv(_Base):
 
 
 
+def assistance_arguments(assistance):
+    """``assistance=`` as the native envs take it: ``None`` (the paper's d1, d2, β, f_max, d3),
+    a path to an assistance file (an ``[assistance]`` table: what ``microassist sweep`` writes
+    as ``assistance-best.toml``, or a scenario file), or a mapping with the five keys
+    ``d1_um``, ``d2_um``, ``beta``, ``f_max_n``, ``d3_um``."""
+    if assistance is None:
+        return {}
+    if isinstance(assistance, (str, os.PathLike)):
+        return {"assistance_file": os.fspath(assistance)}
+    keys = ("d1_um", "d2_um", "beta", "f_max_n", "d3_um")
+    missing = [k for k in keys if k not in assistance]
+    extra = [k for k in assistance if k not in keys]
+    if missing or extra:
+        raise ValueError(
+            f"assistance: expected the keys {keys}; missing {missing}, unknown {extra}"
+        )
+    return {"assistance_params": {k: float(assistance[k]) for k in keys}}
+
+
 def assist_arguments(
-    operator, condition, models, operators, device, initial_height_um, time_limit_s, action
+    operator,
+    condition,
+    models,
+    operators,
+    device,
+    initial_height_um,
+    time_limit_s,
+    action,
+    assistance=None,
 ):
-    """The native assistance env's keyword arguments (shared with the vector env)."""
+    """The native assistance env's arguments, one dict (shared with the vector env)."""
     return dict(
+        **assistance_arguments(assistance),
         operator=operator,
         condition=condition,
         models=None if models is None else str(models),
@@ -207,16 +245,20 @@ class OperateEnv(_Base):
         time_limit_s=120.0,
         render_mode=None,
         rrd=None,
+        assistance=None,
     ):
         recording = self._render_setup(render_mode, rrd)
         self._native = _native.OperateEnv(
-            condition=condition,
-            device=device,
-            models=None if models is None else str(models),
-            operator=operator,
-            operators=None if operators is None else str(operators),
-            initial_height_um=float(initial_height_um),
-            time_limit_s=float(time_limit_s),
+            dict(
+                condition=condition,
+                device=device,
+                models=None if models is None else str(models),
+                operator=operator,
+                operators=None if operators is None else str(operators),
+                initial_height_um=float(initial_height_um),
+                time_limit_s=float(time_limit_s),
+                **assistance_arguments(assistance),
+            ),
             **recording,
         )
         b = POSITION_BOUND_UM

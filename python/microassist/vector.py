@@ -34,11 +34,20 @@ class AssistVectorEnv(VectorEnv):
         initial_height_um=150.0,
         time_limit_s=120.0,
         action="vector",
+        assistance=None,
     ):
-        kwargs = assist_arguments(
-            operator, condition, models, operators, device, initial_height_um, time_limit_s, action
+        args = assist_arguments(
+            operator,
+            condition,
+            models,
+            operators,
+            device,
+            initial_height_um,
+            time_limit_s,
+            action,
+            assistance,
         )
-        self._native = _native.VecAssistEnv(int(num_envs), **kwargs)
+        self._native = _native.VecAssistEnv(int(num_envs), args)
         self.num_envs = int(num_envs)
         self.single_observation_space = assist_observation_space(
             self._native.ideal_point_count, self._native.time_limit_s

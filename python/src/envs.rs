@@ -15,6 +15,7 @@ use microassist_sim::TickReport;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
 
+use microassist_bench::scenario::load_assistance;
 use microassist_envs::TaskOutcome;
 use microassist_io::recording::{Recording, refuse_existing, task_prefix};
 
@@ -313,31 +314,77 @@ fn action_kind(name: &str) -> PyResult<AssistActionKind> {
     }
 }
 
-/// The assistance env's constructor arguments as Python passes them (shared with the vector
-/// env); the names are the Python keywords.
-pub struct AssistArgs<'a> {
+/// The assistance env's constructor arguments: one dict with these keys, as
+/// `microassist.envs.assist_arguments` builds it from the Python keywords (shared with the
+/// vector env).
+#[derive(FromPyObject)]
+#[pyo3(from_item_all)]
+pub struct AssistArgs {
     /// `operator`: the operator profile's name.
-    pub operator: &'a str,
+    pub operator: String,
     /// `condition`: the reference condition, if any.
-    pub condition: Option<&'a str>,
+    pub condition: Option<String>,
     /// `models`: the models directory (synthetic models without one).
     pub models: Option<PathBuf>,
     /// `operators`: an operator profiles file (the embedded profiles without one).
     pub operators: Option<PathBuf>,
     /// `device`: `joystick` or `haptic` (haptic without one).
-    pub device: Option<&'a str>,
+    pub device: Option<String>,
     /// `initial_height_um`.
     pub initial_height_um: f64,
     /// `time_limit_s`.
     pub time_limit_s: f64,
-    /// `seed`.
+    /// `seed` (0 without one; `reset(seed=…)` sets each episode's).
+    #[pyo3(default)]
     pub seed: u64,
     /// `action`: `vector` or `force`.
-    pub action: &'a str,
+    pub action: String,
+    /// `assistance=` as a file ([`assistance`]).
+    #[pyo3(default)]
+    pub assistance_file: Option<PathBuf>,
+    /// `assistance=` as the five values ([`assistance`]).
+    #[pyo3(default)]
+    pub assistance_params: Option<ParamsArg>,
+}
+
+/// The five assistance parameters as a dict.
+#[derive(FromPyObject)]
+#[pyo3(from_item_all)]
+pub struct ParamsArg {
+    d1_um: f64,
+    d2_um: f64,
+    beta: f64,
+    f_max_n: f64,
+    d3_um: f64,
+}
+
+/// `assistance=` of the envs: an assistance file (`assistance_file`: what `microassist sweep`
+/// writes, or a scenario file) or the five values (`assistance_params`: a dict with `d1_um`,
+/// `d2_um`, `beta`, `f_max_n`, `d3_um`); neither: the paper's values. Validated: the error
+/// names the file, line and key, or the field.
+pub fn assistance(file: &Option<PathBuf>, params: &Option<ParamsArg>) -> PyResult<AssistParams> {
+    match (file, params) {
+        (Some(_), Some(_)) => Err(value_err("assistance: a file or the parameters, not both")),
+        (Some(f), None) => load_assistance(f).map_err(value_err),
+        (None, Some(p)) => {
+            let params = AssistParams {
+                d1_um: p.d1_um,
+                d2_um: p.d2_um,
+                beta: p.beta,
+                f_max_n: p.f_max_n,
+                d3_um: p.d3_um,
+            };
+            params
+                .validate()
+                .map_err(|e| value_err(format!("assistance: {e}")))?;
+            Ok(params)
+        }
+        (None, None) => Ok(AssistParams::default()),
+    }
 }
 
 /// Builds the typed assistance env from the Python arguments (shared with the vector env).
-pub fn build_assistance(args: AssistArgs<'_>) -> PyResult<AssistanceEnv> {
+pub fn build_assistance(args: &AssistArgs) -> PyResult<AssistanceEnv> {
     let AssistArgs {
         operator,
         condition: condition_name,
@@ -348,8 +395,13 @@ pub fn build_assistance(args: AssistArgs<'_>) -> PyResult<AssistanceEnv> {
         time_limit_s,
         seed,
         action,
+        assistance_file,
+        assistance_params,
     } = args;
-    let reference = condition_name.map(condition).transpose()?;
+    let (initial_height_um, time_limit_s, seed) = (*initial_height_um, *time_limit_s, *seed);
+    let (models, operators) = (models.clone(), operators.clone());
+    let params = assistance(assistance_file, assistance_params)?;
+    let reference = condition_name.as_deref().map(condition).transpose()?;
     let dev = match device_name {
         Some(d) => device(d)?,
         None => microassist_envs::DeviceKind::Haptic,
@@ -366,7 +418,7 @@ pub fn build_assistance(args: AssistArgs<'_>) -> PyResult<AssistanceEnv> {
         spec,
         load_models(models)?,
         reference,
-        AssistParams::default(),
+        params,
         action_kind(action)?,
     )
     .map_err(value_err)
@@ -384,34 +436,12 @@ pub struct AssistEnv {
 
 #[pymethods]
 impl AssistEnv {
+    /// Built from `args`, the dict `microassist.envs.assist_arguments` makes of the Python
+    /// keywords ([`AssistArgs`]); `record`/`rrd`: `render_mode="rerun"`.
     #[new]
-    #[pyo3(signature = (operator="B", condition=None, models=None, operators=None, device=None,
-        initial_height_um=150.0, time_limit_s=120.0, seed=0, action="vector", record=false, rrd=None))]
-    #[allow(clippy::too_many_arguments)]
-    fn new(
-        operator: &str,
-        condition: Option<&str>,
-        models: Option<PathBuf>,
-        operators: Option<PathBuf>,
-        device: Option<&str>,
-        initial_height_um: f64,
-        time_limit_s: f64,
-        seed: u64,
-        action: &str,
-        record: bool,
-        rrd: Option<PathBuf>,
-    ) -> PyResult<Self> {
-        let mut env = build_assistance(AssistArgs {
-            operator,
-            condition,
-            models,
-            operators,
-            device,
-            initial_height_um,
-            time_limit_s,
-            seed,
-            action,
-        })?;
+    #[pyo3(signature = (args, record=false, rrd=None))]
+    fn new(args: AssistArgs, record: bool, rrd: Option<PathBuf>) -> PyResult<Self> {
+        let mut env = build_assistance(&args)?;
         let rec = start_recording(&mut env, record, rrd, "assist")?;
         Ok(Self {
             env: Mutex::new(env),
@@ -497,6 +527,36 @@ impl AssistEnv {
     }
 }
 
+/// The operator env's constructor arguments: one dict with these keys, as
+/// `microassist.envs.OperateEnv` builds it from its keywords.
+#[derive(FromPyObject)]
+#[pyo3(from_item_all)]
+pub struct OperateArgs {
+    /// `condition`: `a`, `b`, `c`, `gmm_only`.
+    pub condition: String,
+    /// `device`: `joystick` or `haptic` (the condition's device without one).
+    pub device: Option<String>,
+    /// `models`: the models directory (synthetic models without one).
+    pub models: Option<PathBuf>,
+    /// `operator`: the profile whose hand and perception the env models (`expert` by default).
+    pub operator: String,
+    /// `operators`: an operator profiles file.
+    pub operators: Option<PathBuf>,
+    /// `initial_height_um`.
+    pub initial_height_um: f64,
+    /// `time_limit_s`.
+    pub time_limit_s: f64,
+    /// `seed` (0 without one).
+    #[pyo3(default)]
+    pub seed: u64,
+    /// `assistance=` as a file ([`assistance`]).
+    #[pyo3(default)]
+    pub assistance_file: Option<PathBuf>,
+    /// `assistance=` as the five values ([`assistance`]).
+    #[pyo3(default)]
+    pub assistance_params: Option<ParamsArg>,
+}
+
 /// The operator env (`microassist/Operate-v0`'s core): the caller operates the device.
 #[pyclass(module = "microassist._native")]
 pub struct OperateEnv {
@@ -508,37 +568,39 @@ pub struct OperateEnv {
 
 #[pymethods]
 impl OperateEnv {
+    /// Built from `args`, the dict `microassist.envs.OperateEnv` makes of its keywords
+    /// ([`OperateArgs`]); `record`/`rrd`: `render_mode="rerun"`.
     #[new]
-    #[pyo3(signature = (condition="a", device=None, models=None, operator="expert", operators=None,
-        initial_height_um=150.0, time_limit_s=120.0, seed=0, record=false, rrd=None))]
-    #[allow(clippy::too_many_arguments)]
-    fn new(
-        condition: &str,
-        device: Option<&str>,
-        models: Option<PathBuf>,
-        operator: &str,
-        operators: Option<PathBuf>,
-        initial_height_um: f64,
-        time_limit_s: f64,
-        seed: u64,
-        record: bool,
-        rrd: Option<PathBuf>,
-    ) -> PyResult<Self> {
+    #[pyo3(signature = (args, record=false, rrd=None))]
+    fn new(args: OperateArgs, record: bool, rrd: Option<PathBuf>) -> PyResult<Self> {
+        let OperateArgs {
+            condition,
+            device,
+            models,
+            operator,
+            operators,
+            initial_height_um,
+            time_limit_s,
+            seed,
+            assistance_file,
+            assistance_params,
+        } = args;
+        let params = assistance(&assistance_file, &assistance_params)?;
+        let (condition, device) = (condition.as_str(), device.as_deref());
         let c = crate::convert::condition(condition)?;
         let dev = match device {
             Some(d) => crate::convert::device(d)?,
             None => c.device(),
         };
         let spec = task_spec(
-            operator,
+            &operator,
             operators,
             dev,
             initial_height_um,
             time_limit_s,
             seed,
         )?;
-        let mut env = OperatorEnv::new(spec, c, load_models(models)?, AssistParams::default())
-            .map_err(value_err)?;
+        let mut env = OperatorEnv::new(spec, c, load_models(models)?, params).map_err(value_err)?;
         let rec = start_recording(&mut env, record, rrd, "operate")?;
         Ok(Self {
             env: Mutex::new(env),

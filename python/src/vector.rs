@@ -3,7 +3,6 @@
 //! `step`, whose action for it is ignored and whose reward is 0). Env i of a `reset(seed=s)` is
 //! seeded `s + i`, so env i runs exactly the episodes the single env runs with those seeds.
 
-use std::path::PathBuf;
 use std::sync::Mutex;
 
 use microassist_envs::{AssistanceEnv, AssistanceObs, EnvError, Info, Transition};
@@ -91,38 +90,19 @@ fn batched<'py>(
 
 #[pymethods]
 impl VecAssistEnv {
+    /// `num_envs` copies of the assistance env built from `args` (the dict
+    /// `microassist.envs.assist_arguments` makes of the Python keywords), seeds `seed`,
+    /// `seed + 1`, ….
     #[new]
-    #[pyo3(signature = (num_envs, operator="B", condition=None, models=None, operators=None,
-        device=None, initial_height_um=150.0, time_limit_s=120.0, seed=0, action="vector"))]
-    #[allow(clippy::too_many_arguments)]
-    fn new(
-        num_envs: usize,
-        operator: &str,
-        condition: Option<&str>,
-        models: Option<PathBuf>,
-        operators: Option<PathBuf>,
-        device: Option<&str>,
-        initial_height_um: f64,
-        time_limit_s: f64,
-        seed: u64,
-        action: &str,
-    ) -> PyResult<Self> {
+    #[pyo3(signature = (num_envs, args))]
+    fn new(num_envs: usize, args: AssistArgs) -> PyResult<Self> {
         if num_envs == 0 {
             return Err(value_err("num_envs must be at least 1"));
         }
         // One env built (and its models loaded) from the arguments; the others are its copies
         // with their seeds.
-        let first = build_assistance(AssistArgs {
-            operator,
-            condition,
-            models,
-            operators,
-            device,
-            initial_height_um,
-            time_limit_s,
-            seed,
-            action,
-        })?;
+        let first = build_assistance(&args)?;
+        let seed = args.seed;
         let envs: Vec<AssistanceEnv> = (0..num_envs as u64)
             .map(|i| first.with_seed(seed.wrapping_add(i)))
             .collect();

@@ -170,3 +170,59 @@ def test_rerun_render_mode_writes_every_ended_episode(env_id, tmp_path, models_d
         _, _, term, trunc, _ = env.step(np.zeros(3))
         done = term or trunc
     assert env.unwrapped.save_recording(tmp_path / "one.rrd") > 1000
+
+
+ASSISTANCE = """# a sweep's point
+[assistance]
+d1_um = 90.0
+d2_um = 20.0
+beta = 0.9
+f_max_n = 0.3
+d3_um = 25.0
+"""
+
+
+def test_assistance_file_or_values_set_the_envs_parameters(tmp_path, models_dir):
+    path = tmp_path / "assistance.toml"
+    path.write_text(ASSISTANCE)
+    values = dict(d1_um=90.0, d2_um=20.0, beta=0.9, f_max_n=0.3, d3_um=25.0)
+    for assistance in (path, str(path), values):
+        env = gym.make(
+            "microassist/Assist-v0",
+            operator="B",
+            condition="c",
+            models=models_dir,
+            action="force",
+            time_limit_s=3.0,
+            assistance=assistance,
+        )
+        assert env.unwrapped._native.f_max_n == 0.3
+        np.testing.assert_array_equal(env.action_space.high, np.full(3, 0.3))
+        obs, _ = env.reset(seed=2)
+        done = False
+        while not done:
+            obs, _, term, trunc, _ = env.step(np.zeros(3))
+            done = term or trunc
+    # The vector env and the operator env take it too; the operator feels at most f_max.
+    v = microassist.AssistVectorEnv(2, operator="B", action="force", assistance=values)
+    np.testing.assert_array_equal(v.single_action_space.high, np.full(3, 0.3))
+    op = gym.make(
+        "microassist/Operate-v0",
+        condition="c",
+        models=models_dir,
+        time_limit_s=2.0,
+        assistance=path,
+    )
+    obs, _ = op.reset(seed=1)
+    for _ in range(30):
+        obs, *_ = op.step(np.zeros(3))
+        assert np.linalg.norm(obs["force_n"]) <= 0.3 + 1e-12
+
+
+def test_a_bad_assistance_names_the_file_line_and_key(tmp_path):
+    path = tmp_path / "assistance.toml"
+    path.write_text(ASSISTANCE.replace("beta = 0.9", "beta = -0.9"))
+    with pytest.raises(ValueError, match=r"assistance\.toml:5:.*assistance\.beta"):
+        gym.make("microassist/Assist-v0", assistance=path)
+    with pytest.raises(ValueError, match="missing"):
+        gym.make("microassist/Assist-v0", assistance={"d1_um": 60.0})

@@ -642,7 +642,7 @@ fn merge_sweep(
     out: &Path,
 ) -> Result<Vec<WrittenFile>, MergeError> {
     use crate::scale::sweep::{Sweep, evaluate, unit_key};
-    let sweeps: Vec<(&Path, &crate::scale::sweep::run::SweepPart)> = parts
+    let sweeps: Vec<(&Path, &crate::scale::part::SweepPart)> = parts
         .iter()
         .filter_map(|lp| match &lp.part.body {
             PartBody::Sweep(s) => Some((lp.dir.as_path(), s)),

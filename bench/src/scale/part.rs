@@ -14,6 +14,7 @@ use microassist_sim::OocyteModel;
 use serde::{Deserialize, Serialize};
 
 use super::Shard;
+use super::sweep::{Evaluated, Point};
 use microassist_report::{
     GmmFigure, ModelSetProvenance, Rollout, SensitivityRun, TaskRecord, Timing, Trajectory,
 };
@@ -86,7 +87,24 @@ pub enum PartBody {
     /// A shard of `microassist bench`.
     Bench(BenchPart),
     /// A shard of one round of `microassist sweep`.
-    Sweep(super::sweep::run::SweepPart),
+    Sweep(SweepPart),
+}
+
+/// A sweep shard's results.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SweepPart {
+    /// The sweep file as given.
+    pub sweep_origin: String,
+    /// The sweep document.
+    pub sweep_source: String,
+    /// The round these points belong to.
+    pub round: u32,
+    /// The points evaluated in earlier rounds (from `--history`).
+    pub history: Vec<Evaluated>,
+    /// This round's points.
+    pub points: Vec<Point>,
+    /// Per point (aligned with `points`): this shard's runs, in run order.
+    pub records: Vec<Vec<TaskRecord>>,
 }
 
 /// `part.json`.

@@ -42,7 +42,16 @@ use serde::{Deserialize, Serialize};
 use crate::EnvError;
 use crate::devices::HandImpedance;
 use crate::error::in_range;
-use crate::operator::profile::Skill;
+
+/// Whether the operator knows the expert strategy's fine points (see [`crate::OperatorProfile`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Skill {
+    /// Knows the strategy and the cell's response: the demonstrator.
+    Expert,
+    /// No prior micromanipulation experience (the paper's participants).
+    Novice,
+}
 
 /// A closed range `[lo, hi]` a trait is drawn from.
 #[derive(Clone, Copy, Debug, PartialEq)]

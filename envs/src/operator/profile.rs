@@ -6,6 +6,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::EnvError;
 use crate::error::{in_range, invalid, non_negative, positive};
+pub use crate::operator::human::Skill;
 use crate::operator::human::{HapticOverrides, HumanTraits};
 
 /// The embedded default profiles (the expert and novices A–F).
@@ -13,16 +14,6 @@ pub const DEFAULT_OPERATORS_TOML: &str = include_str!("../../operators.toml");
 
 /// Name used in errors for the embedded file.
 const EMBEDDED: &str = "envs/operators.toml (embedded)";
-
-/// Whether the operator knows the expert strategy's fine points (see [`OperatorProfile`]).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Skill {
-    /// Knows the strategy and the cell's response: the demonstrator.
-    Expert,
-    /// No prior micromanipulation experience (the paper's participants).
-    Novice,
-}
 
 /// One modelled person. Every field is required in the file (no silent defaults); units are in
 /// the names. Sources and calibration: see `envs/operators.toml` and the crate docs.

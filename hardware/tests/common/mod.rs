@@ -49,8 +49,13 @@ impl Controller for FixedForce {
 
 /// Condition (c) with the synthetic models (deterministic, seed 7).
 pub fn controller_c() -> Box<dyn Controller> {
+    controller_c_with(AssistParams::default())
+}
+
+/// Controller (c) over the same synthetic models with `params`.
+pub fn controller_c_with(params: AssistParams) -> Box<dyn Controller> {
     let m = synthetic_models(7);
-    Box::new(GmmLstm::new(m.gmm, m.lstm, AssistParams::default()).unwrap())
+    Box::new(GmmLstm::new(m.gmm, m.lstm, params).unwrap())
 }
 
 /// A config for fast tests: enable ramp 0.1 s.

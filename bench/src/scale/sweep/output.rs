@@ -643,6 +643,7 @@ fn assistance_files(
         ));
     }
     Ok(files)
+}
 
 /// Why a sweep folder's `sweep.json` cannot be continued from; each variant names the file.
 #[derive(Debug, thiserror::Error)]

@@ -5,13 +5,15 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use super::output::{read_sweep_json, write_sweep};
-use super::{Evaluated, Point, Sweep, SweepError, evaluate, points_for_round, run_points};
+use super::{Evaluated, Sweep, SweepError, evaluate, points_for_round, run_points};
 use crate::runner::{ModelChoice, Progress, RunError, models, plan};
 use crate::scale::Shard;
-use crate::scale::part::{PART_FORMAT, PART_VERSION, Part, PartBody, PartError, write_part_dir};
+use crate::scale::part::{
+    PART_FORMAT, PART_VERSION, Part, PartBody, PartError, SweepPart, write_part_dir,
+};
 use crate::scale::sha256_hex;
 use crate::scale::shard::provenance;
-use microassist_report::{TaskRecord, Timing, WrittenFile};
+use microassist_report::{Timing, WrittenFile};
 
 /// What a sweep run asks for besides the sweep file.
 #[derive(Clone, Debug)]
@@ -24,23 +26,6 @@ pub struct SweepOptions {
     pub shard: Option<Shard>,
     /// A finished sweep folder of the same sweep file to continue from (its rounds are kept).
     pub history: Option<PathBuf>,
-}
-
-/// A sweep shard's results.
-#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct SweepPart {
-    /// The sweep file as given.
-    pub sweep_origin: String,
-    /// The sweep document.
-    pub sweep_source: String,
-    /// The round these points belong to.
-    pub round: u32,
-    /// The points evaluated in earlier rounds (from `--history`).
-    pub history: Vec<Evaluated>,
-    /// This round's points.
-    pub points: Vec<Point>,
-    /// Per point (aligned with `points`): this shard's runs, in run order.
-    pub records: Vec<Vec<TaskRecord>>,
 }
 
 fn refused(message: String) -> SweepError {
