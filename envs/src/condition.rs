@@ -1,6 +1,8 @@
 //! The paper's experimental conditions and the controller each one runs.
 
-use microassist_policies::{AssistParams, Controller, GmmLstm, GmmOnly, LstmAbsolute, ModelSet};
+use microassist_policies::{
+    AssistParams, Controller, GmmLstm, GmmLstmSafe, GmmOnly, LstmAbsolute, ModelSet,
+};
 use std::fmt;
 use std::str::FromStr;
 use std::sync::{Arc, Mutex, PoisonError, RwLock};
@@ -9,9 +11,9 @@ use serde::{Deserialize, Serialize};
 
 use crate::{DeviceKind, EnvError};
 
-/// An experimental condition (paper V-A, plus the excluded GMM-only ablation): which device the
-/// person holds and which assistance runs. Spelled `a`, `b`, `c`, `gmm_only` in scenario files,
-/// reports and on the command line.
+/// An experimental condition (paper V-A, plus the excluded GMM-only ablation and, beyond the
+/// paper, the cell-aware `c_safe`): which device the person holds and which assistance runs.
+/// Spelled `a`, `b`, `c`, `gmm_only`, `c_safe` in scenario files, reports and on the command line.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
 #[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 #[serde(rename_all = "snake_case")]
@@ -25,6 +27,11 @@ pub enum Condition {
     /// GMM-only assistance (eq. 3 with α = 1, A = βG) on the haptic device, which the paper
     /// tried and excluded.
     GmmOnly,
+    /// Beyond the paper, **not** the paper's system: (c) with `P_A(t)` replaced by the point
+    /// along the route around the cell wherever the straight segment from the tip to (c)'s
+    /// `P_A(t)` would cross the cell outline plus `CROSSING_MARGIN_UM`
+    /// (`microassist_policies::GmmLstmSafe`), on the haptic device.
+    CSafe,
     /// An assistance policy the caller supplies (a Python function through the `microassist`
     /// package, or any [`ExternalFactory`]) on the haptic device, run against each model set
     /// like (b)/(c); its controllers come from the factory installed by [`with_external`].
@@ -66,15 +73,24 @@ pub fn with_external<R>(factory: Arc<ExternalFactory>, run: impl FnOnce() -> R) 
 
 impl Condition {
     /// All conditions, in report order.
-    pub const ALL: [Condition; 5] = [Self::A, Self::B, Self::C, Self::GmmOnly, Self::External];
+    pub const ALL: [Condition; 6] = [
+        Self::A,
+        Self::B,
+        Self::C,
+        Self::GmmOnly,
+        Self::CSafe,
+        Self::External,
+    ];
 
-    /// The name used in files, reports and on the command line: `a`, `b`, `c`, `gmm_only`.
+    /// The name used in files, reports and on the command line: `a`, `b`, `c`, `gmm_only`,
+    /// `c_safe`, `external`.
     pub fn name(self) -> &'static str {
         match self {
             Self::A => "a",
             Self::B => "b",
             Self::C => "c",
             Self::GmmOnly => "gmm_only",
+            Self::CSafe => "c_safe",
             Self::External => "external",
         }
     }
@@ -91,6 +107,12 @@ impl Condition {
         } else {
             DeviceKind::Haptic
         }
+    }
+
+    /// Whether the condition is beyond the paper (not one the paper ran or tried): `c_safe`, and
+    /// a caller's `external` policy. Reports mark these.
+    pub fn beyond_paper(self) -> bool {
+        matches!(self, Self::CSafe | Self::External)
     }
 
     /// Whether the condition needs trained models.
@@ -137,6 +159,10 @@ impl Condition {
                 Box::new(GmmLstm::new(m.gmm.clone(), m.lstm.clone(), p)?)
             }
             Self::GmmOnly => Box::new(GmmOnly::new(needs()?.gmm.clone(), p)?),
+            Self::CSafe => {
+                let m = needs()?;
+                Box::new(GmmLstmSafe::new(m.gmm.clone(), m.lstm.clone(), p)?)
+            }
         }))
     }
 }
@@ -155,7 +181,7 @@ impl FromStr for Condition {
             crate::error::invalid(
                 "<condition>",
                 "condition",
-                format!("`{s}` is not a condition (a, b, c, gmm_only, external)"),
+                format!("`{s}` is not a condition (a, b, c, gmm_only, c_safe, external)"),
             )
         })
     }
@@ -171,7 +197,13 @@ mod tests {
     fn every_condition_builds_and_runs_a_short_task() {
         let models = synthetic_models(1);
         let op = find_operator(&default_operators(), "C").unwrap();
-        for c in [Condition::A, Condition::B, Condition::C, Condition::GmmOnly] {
+        for c in [
+            Condition::A,
+            Condition::B,
+            Condition::C,
+            Condition::GmmOnly,
+            Condition::CSafe,
+        ] {
             assert_eq!(Condition::from_name(c.name()), Some(c));
             assert_eq!(c.to_string().parse::<Condition>().ok(), Some(c));
             let mut ctl = c

@@ -441,6 +441,15 @@ impl Episode {
         if out.inputs_out_of_range {
             self.acc.out_of_distribution_tick();
         }
+        let r = self.world.report();
+        self.acc
+            .assisted_tick(microassist_policies::equations::segment_crosses_cell(
+                &r.tip_um,
+                &out.assistance_position_um,
+                &r.cell_centre_um,
+                self.spec.sim.radius_um(),
+                microassist_policies::equations::CROSSING_MARGIN_UM,
+            ));
         if keep {
             self.outputs.push(out);
         }
@@ -459,7 +468,9 @@ impl Episode {
         };
         let subs = self.operator.as_ref().map_or(0, |o| o.submovements());
         let attempts = self.attempts.clone().finish();
-        self.acc.finish(&attempts, self.completed, time, subs)
+        let mut m = self.acc.finish(&attempts, self.completed, time, subs);
+        m.set_collision_phases(&attempts, &self.samples);
+        m
     }
 
     /// One tick where the pipette target is given directly (the direct env).

@@ -78,6 +78,7 @@ pub mod gym_envs;
 pub mod metrics;
 pub mod motor;
 pub mod operator;
+pub mod reference;
 pub mod sensors;
 pub mod spec;
 
@@ -94,9 +95,12 @@ pub use devices::{DeviceKind, HapticConfig, HapticStylus, Joystick, JoystickConf
 pub use episode::{AssistAction, Detail, TaskOutcome, run_task};
 pub use error::EnvError;
 pub use gym_envs::{AssistEnv, DirectEnv};
-pub use metrics::{MetricsSummary, TaskMetrics};
+pub use metrics::{CollisionPhase, MetricsSummary, TaskMetrics};
 pub use operator::{
     OperatorProfile, Skill, default_operators, find_operator, load_operators, parse_operators,
+};
+pub use reference::{
+    FOLLOWER_LAG_S, FOLLOWER_TOP_SPEED_UM_S, Reference, follower_step, run_follower,
 };
 pub use sensors::{CameraTracker, Display, Image, TrackerConfig};
 pub use spec::{EnvConfig, START_HEIGHTS_UM, TaskSpec, protocol_specs};

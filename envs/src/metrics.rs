@@ -43,6 +43,91 @@ pub struct TaskMetrics {
     /// 0 without a network (condition (a), GMM-only).
     #[serde(default)]
     pub out_of_distribution_ticks: u32,
+    /// Control ticks on which an assistance output was presented (0 without assistance): the
+    /// denominator of [`Self::crossing_share`].
+    #[serde(default)]
+    pub assisted_ticks: u32,
+    /// Share of the assisted ticks on which the straight segment from the tip to `P_A(t)`
+    /// crossed the cell outline plus `microassist_policies::equations::CROSSING_MARGIN_UM`
+    /// (10 µm; the rule of `segment_crosses_cell`, on the true cell); 0 without assistance.
+    #[serde(default)]
+    pub crossing_share: f64,
+    /// Collision attempts whose first contact came in the operator's initial pause (phase
+    /// `start`); this and the next three are 0 without a scripted operator (no phase).
+    #[serde(default)]
+    pub collisions_in_pause: u32,
+    /// … on the way to the cell (phases `retract` (clearing in +x), `probe_z`, `to_height`,
+    /// `advance`, `lower`).
+    #[serde(default)]
+    pub collisions_in_approach: u32,
+    /// … during a stroke (phase `stroke`).
+    #[serde(default)]
+    pub collisions_in_stroke: u32,
+    /// … leaving the cell after a stroke (phases `lift`, `return`, `done`).
+    #[serde(default)]
+    pub collisions_in_retract: u32,
+}
+
+/// Where a collision happened, from the operator's phase label at its first contact.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum CollisionPhase {
+    /// The initial pause.
+    Pause,
+    /// Getting to the cell and onto it.
+    Approach,
+    /// Stroking.
+    Stroke,
+    /// Leaving the cell after a stroke.
+    Retract,
+}
+
+impl CollisionPhase {
+    /// The phase of a scripted operator's phase label (`operator::script::Phase::label`).
+    pub fn of_label(label: &str) -> Option<Self> {
+        Some(match label {
+            "start" => Self::Pause,
+            "retract" | "probe_z" | "to_height" | "advance" | "lower" => Self::Approach,
+            "stroke" => Self::Stroke,
+            "lift" | "return" | "done" => Self::Retract,
+            _ => return None,
+        })
+    }
+}
+
+impl TaskMetrics {
+    /// Counts each collision attempt in `attempts` under the phase of the first sample in
+    /// contact during it (`samples`' phase labels; none without a scripted operator).
+    pub fn set_collision_phases(
+        &mut self,
+        attempts: &[Attempt],
+        samples: &[microassist_policies::schema::DemoSample],
+    ) {
+        use microassist_policies::schema::ContactLabel;
+        let (mut p, mut a, mut s, mut r) = (0, 0, 0, 0);
+        for at in attempts
+            .iter()
+            .filter(|x| x.class == AttemptClass::Collision)
+        {
+            let phase = samples
+                .iter()
+                .filter(|x| x.t_s >= at.start_s - 1e-9 && x.t_s <= at.end_s + 1e-9)
+                .find(|x| x.contact.is_some_and(|c| c != ContactLabel::None))
+                .or_else(|| samples.iter().find(|x| x.t_s >= at.start_s - 1e-9))
+                .and_then(|x| x.phase.as_deref())
+                .and_then(CollisionPhase::of_label);
+            match phase {
+                Some(CollisionPhase::Pause) => p += 1,
+                Some(CollisionPhase::Approach) => a += 1,
+                Some(CollisionPhase::Stroke) => s += 1,
+                Some(CollisionPhase::Retract) => r += 1,
+                None => {}
+            }
+        }
+        self.collisions_in_pause = p;
+        self.collisions_in_approach = a;
+        self.collisions_in_stroke = s;
+        self.collisions_in_retract = r;
+    }
 }
 
 /// Accumulates [`TaskMetrics`] tick by tick.
@@ -54,6 +139,8 @@ pub struct MetricsAccumulator {
     force_ticks: u32,
     peak_force: f64,
     ood_ticks: u32,
+    assisted_ticks: u32,
+    crossing_ticks: u32,
 }
 
 impl MetricsAccumulator {
@@ -67,6 +154,13 @@ impl MetricsAccumulator {
             self.force_ticks += 1;
             self.peak_force = self.peak_force.max(f);
         }
+    }
+
+    /// Counts one tick with an assistance output, and whether its tip → `P_A` segment crossed
+    /// the cell (outline plus margin).
+    pub fn assisted_tick(&mut self, crossing: bool) {
+        self.assisted_ticks += 1;
+        self.crossing_ticks += u32::from(crossing);
     }
 
     /// Counts one control tick whose network inputs were out of distribution.
@@ -120,6 +214,13 @@ impl MetricsAccumulator {
                 0.0
             },
             out_of_distribution_ticks: self.ood_ticks,
+            assisted_ticks: self.assisted_ticks,
+            crossing_share: if self.assisted_ticks == 0 {
+                0.0
+            } else {
+                f64::from(self.crossing_ticks) / f64::from(self.assisted_ticks)
+            },
+            ..TaskMetrics::default()
         }
     }
 }

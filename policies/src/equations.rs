@@ -150,6 +150,54 @@ pub fn colour(norm_d_um: f64, p: &AssistParams) -> ColourBand {
     }
 }
 
+/// The margin around the cell outline within which a straight segment from the tip to `P_A(t)`
+/// counts as crossing the cell, µm: the needle's rounded end (4 µm, half the 8 µm tip) plus three
+/// standard deviations of the tracker's z noise (1 µm), rounded up to 10 µm — a segment passing
+/// nearer than this would bring the tip onto the zona on its way — and well inside d2 (30 µm),
+/// so the ideal points on the cell top are not themselves "across" the cell.
+pub const CROSSING_MARGIN_UM: f64 = 10.0;
+
+/// Whether the straight segment `from → to` (the tip to `P_A(t)`) crosses a cell of `radius_um`
+/// at `centre_um` grown by `margin_um`. Judged only while `from` lies outside the grown outline
+/// (a tip at or inside it is touching the cell: a stroke or a collision, which the attempts count);
+/// then the segment crosses when it passes through the grown outline and out again (its point
+/// nearest the centre lies strictly between its ends and nearer than `radius + margin`) or
+/// when it ends more than `margin` inside the cell itself. A segment that merely ends on the
+/// cell, coming from outside (the approach to a stroke on the cell top), does not cross.
+/// False for any non-finite input. Allocation-free, never panics.
+pub fn segment_crosses_cell(
+    from: &Vec3,
+    to: &Vec3,
+    centre_um: &Vec3,
+    radius_um: f64,
+    margin_um: f64,
+) -> bool {
+    let finite = |v: &Vec3| v.iter().all(|c| c.is_finite());
+    let all_finite = finite(from)
+        && finite(to)
+        && finite(centre_um)
+        && radius_um.is_finite()
+        && margin_um.is_finite();
+    if !all_finite {
+        return false;
+    }
+    let grown = radius_um + margin_um;
+    let a = from - centre_um;
+    if norm(&a) < grown {
+        return false;
+    }
+    if norm(&(to - centre_um)) < radius_um - margin_um {
+        return true;
+    }
+    let d = to - from;
+    let dd = d.dot(&d);
+    if dd.is_nan() || dd <= 0.0 || dd.is_infinite() {
+        return false;
+    }
+    let s = -a.dot(&d) / dd;
+    s > 0.0 && s < 1.0 && norm(&(a + d * s)) < grown
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -293,5 +341,61 @@ mod tests {
         assert_eq!(colour(0.0, &p), ColourBand::Green);
         // The paper's literal (d1 − d2)/2 = 15 µm would make 20 µm sage green; it is green here.
         assert_eq!(colour(20.0, &p), ColourBand::Green);
+    }
+
+    #[test]
+    fn segment_crossing_through_ending_on_and_touching() {
+        let c = Vec3::zeros();
+        let (r, m) = (67.0, 10.0);
+        // From under the cell to over it: through.
+        let below = Vec3::new(0.0, 0.0, -90.0);
+        assert!(segment_crosses_cell(
+            &below,
+            &Vec3::new(0.0, 0.0, 90.0),
+            &c,
+            r,
+            m
+        ));
+        // Ending deep inside the cell.
+        assert!(segment_crosses_cell(
+            &below,
+            &Vec3::new(0.0, 0.0, -20.0),
+            &c,
+            r,
+            m
+        ));
+        // Ending on the cell top from above: the approach to a stroke, not a crossing.
+        let above = Vec3::new(0.0, 20.0, 120.0);
+        assert!(!segment_crosses_cell(
+            &above,
+            &Vec3::new(0.0, 0.0, 66.0),
+            &c,
+            r,
+            m
+        ));
+        // Passing beside the cell within the margin: crossing; beyond it: not.
+        let side = |y: f64| (Vec3::new(-120.0, y, 0.0), Vec3::new(120.0, y, 0.0));
+        let (f, t) = side(72.0);
+        assert!(segment_crosses_cell(&f, &t, &c, r, m));
+        let (f, t) = side(80.0);
+        assert!(!segment_crosses_cell(&f, &t, &c, r, m));
+        // A tip touching the cell is not judged.
+        let touching = Vec3::new(0.0, 0.0, 70.0);
+        assert!(!segment_crosses_cell(
+            &touching,
+            &Vec3::new(0.0, 0.0, -90.0),
+            &c,
+            r,
+            m
+        ));
+        // Non-finite: false, no panic.
+        assert!(!segment_crosses_cell(
+            &Vec3::repeat(f64::NAN),
+            &below,
+            &c,
+            r,
+            m
+        ));
+        assert!(!segment_crosses_cell(&below, &below, &c, r, m));
     }
 }

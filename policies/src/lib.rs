@@ -6,8 +6,9 @@
 //! simulation (`microassist-envs`) and next to the hardware (`microassist-hardware`).
 //!
 //! - Controllers ([`Controller`]): (a) [`NoAssist`], (b) [`LstmAbsolute`] (the paper's
-//!   baseline, `A_b = P̂_i(t+1) − P_i(t)`), (c) [`GmmLstm`] (eqs. 1–6) and the ablation
-//!   [`GmmOnly`] (`A = β G`). Lifecycle `new → reset(first) → step …`; `step` allocates
+//!   baseline, `A_b = P̂_i(t+1) − P_i(t)`), (c) [`GmmLstm`] (eqs. 1–6), the ablation
+//!   [`GmmOnly`] (`A = β G`) and, beyond the paper, [`GmmLstmSafe`] (condition `c_safe`: (c) with
+//!   `P_A` routed around the cell). Lifecycle `new → reset(first) → step …`; `step` allocates
 //!   nothing, never panics, and its force is finite with `‖F‖ ≤ f_max` for every input; a
 //!   non-finite input or internal value gives zero force and a [`Faults`] flag.
 //! - The equations as free functions: [`equations`].
@@ -64,6 +65,7 @@ pub mod equations;
 mod error;
 mod kernel;
 pub mod model;
+mod safe;
 pub mod schema;
 mod synthetic;
 
@@ -82,4 +84,5 @@ pub use model::{
     Dense, GMM_FILE, GmmModel, LSTM_ABSOLUTE_FILE, LSTM_FILE, LSTM_INPUT_SIZE, LSTM_OUTPUT_SIZE,
     LstmKind, LstmLayer, LstmModel, MODEL_FILE_VERSION, ModelSet, Norm, Standardisation,
 };
+pub use safe::{GmmLstmSafe, SAFE_GUARD_UM};
 pub use synthetic::{SYNTHETIC_COMPONENTS, SYNTHETIC_HIDDEN, SYNTHETIC_LAYERS, synthetic_models};

@@ -4,8 +4,8 @@
 
 use microassist_policies::alloc_count::{CountingAlloc, allocations, is_counting};
 use microassist_policies::{
-    AssistParams, Controller, ControllerInput, GmmLstm, GmmOnly, LstmAbsolute, NoAssist, Vec3,
-    synthetic_models,
+    AssistParams, Controller, ControllerInput, GmmLstm, GmmLstmSafe, GmmOnly, LstmAbsolute,
+    NoAssist, Vec3, synthetic_models,
 };
 
 #[global_allocator]
@@ -36,8 +36,9 @@ fn controllers_do_not_allocate_per_step() {
     let mut all: Vec<Box<dyn Controller>> = vec![
         Box::new(NoAssist::new()),
         Box::new(LstmAbsolute::new(m.lstm_absolute, p.clone()).unwrap()),
-        Box::new(GmmLstm::new(m.gmm.clone(), m.lstm, p.clone()).unwrap()),
-        Box::new(GmmOnly::new(m.gmm, p).unwrap()),
+        Box::new(GmmLstm::new(m.gmm.clone(), m.lstm.clone(), p.clone()).unwrap()),
+        Box::new(GmmOnly::new(m.gmm.clone(), p.clone()).unwrap()),
+        Box::new(GmmLstmSafe::new(m.gmm, m.lstm, p).unwrap()),
     ];
     let inputs: Vec<ControllerInput> = (0..STEPS).map(trajectory).collect();
     for c in &mut all {

@@ -4,8 +4,8 @@
 #![allow(clippy::unwrap_used)] // test helpers outside #[test] fns build known-good models
 
 use microassist_policies::{
-    AssistParams, Controller, ControllerInput, Faults, GmmLstm, GmmOnly, LstmAbsolute, NoAssist,
-    Vec3, synthetic_models,
+    AssistParams, Controller, ControllerInput, Faults, GmmLstm, GmmLstmSafe, GmmOnly, LstmAbsolute,
+    NoAssist, Vec3, synthetic_models,
 };
 use proptest::prelude::*;
 
@@ -59,8 +59,9 @@ fn controllers(p: &AssistParams) -> Vec<Box<dyn Controller>> {
     vec![
         Box::new(NoAssist::new()),
         Box::new(LstmAbsolute::new(m.lstm_absolute, p.clone()).unwrap()),
-        Box::new(GmmLstm::new(m.gmm.clone(), m.lstm, p.clone()).unwrap()),
-        Box::new(GmmOnly::new(m.gmm, p.clone()).unwrap()),
+        Box::new(GmmLstm::new(m.gmm.clone(), m.lstm.clone(), p.clone()).unwrap()),
+        Box::new(GmmOnly::new(m.gmm.clone(), p.clone()).unwrap()),
+        Box::new(GmmLstmSafe::new(m.gmm, m.lstm, p.clone()).unwrap()),
     ]
 }
 

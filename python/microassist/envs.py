@@ -11,7 +11,7 @@ highlighted and the colour band of ‖d‖.
 Observation (``Dict``, float64, µm and s): ``t_s`` (1,), ``cell_top_um`` (3,) tracked cell top
 P_c^top, ``pipette_um`` (3,) P_i, ``holding_um`` (3,) P_h, ``nearest_ideal_um`` (3,) the ideal
 point nearest P_i (P_i itself without a GMM), ``reference_assistance_um`` (3,) the A(t) of the
-reference condition (``condition="b"|"c"|"gmm_only"``, zero without one), and with a GMM
+reference condition (``condition="b"|"c"|"gmm_only"|"c_safe"``, zero without one), and with a GMM
 ``ideal_points_um`` (K, 3). Returning ``obs["reference_assistance_um"]`` each step *is* that
 condition: the episode and ``info["metrics"]`` equal ``microassist episode --condition c
 --models DIR --json`` for the same operator, height, seed and time limit, bit for bit.
@@ -27,7 +27,7 @@ action = deflection per axis in [-1, 1] (rate control, the joystick's speed limi
 ``device="haptic"``: action = the position the hand holds the stylus toward, mm from its start
 (position control, 5 µm of pipette per mm; the assistance force pushes the stylus off it through
 the hand's impedance of ``operator``'s profile). ``condition="a"`` shows and pushes nothing;
-``"b"``, ``"c"``, ``"gmm_only"`` (need ``models``) run their controller on the agent's pipette.
+``"b"``, ``"c"``, ``"gmm_only"``, ``"c_safe"`` (need ``models``) run their controller on the agent's pipette.
 
 Observation (``Dict``): ``t_s``, ``cell_top_um`` (3,) and ``polar_body_angle_rad`` (1,) from the
 camera tracker (noisy, one frame late), ``pipette_um`` and ``holding_um`` (3,) from the
