@@ -7,7 +7,7 @@
 //! ```toml
 //! name = "paper"
 //! seed = 2024
-//! conditions = ["a", "b", "c"]          # also "gmm_only"
+//! conditions = ["a", "b", "c"]          # also "gmm_only", "c_safe" (beyond the paper)
 //! operators = ["A", "B", "C", "D", "E", "F"]
 //!
 //! [tasks]
@@ -231,6 +231,19 @@ pub struct ScenarioSpec {
     /// over the assisted tasks with the first model set. Optional, default `true`.
     #[serde(default = "default_true")]
     pub sensitivity: bool,
+    /// Whether the report has "The controller alone": the reference operators (the ideal
+    /// follower of `P_A(t)` and the expert with the assistance on) in every condition and from
+    /// every start height, on tasks of their own. Optional, default `true`.
+    #[serde(default = "default_true")]
+    pub controller_alone: bool,
+    /// Runs of each reference operator per condition, start height and model set. Optional,
+    /// default 1; 1–20.
+    #[serde(default = "default_reference_repetitions")]
+    pub controller_alone_repetitions: u32,
+}
+
+fn default_reference_repetitions() -> u32 {
+    1
 }
 
 /// A scenario that could not be read or is not valid.
@@ -522,7 +535,14 @@ impl ScenarioSpec {
             Err(e) => return Err(bad("assistance", e.to_string())),
             Ok(()) => {}
         }
-        self.validate_models()
+        self.validate_models()?;
+        if !(1..=20).contains(&self.controller_alone_repetitions) {
+            return Err(bad(
+                "controller_alone_repetitions",
+                format!("is {}, must be 1–20", self.controller_alone_repetitions),
+            ));
+        }
+        Ok(())
     }
 
     /// `name`, `conditions`, `operators`.

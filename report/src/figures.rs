@@ -78,6 +78,8 @@ pub(super) fn colour(condition: Option<Condition>) -> RGBColor {
         Some(Condition::B) => RGBColor(0, 114, 178),
         Some(Condition::C) => RGBColor(0, 158, 115),
         Some(Condition::GmmOnly) => RGBColor(204, 121, 167),
+        // sky blue
+        Some(Condition::CSafe) => RGBColor(86, 180, 233),
         // vermillion
         Some(Condition::External) => RGBColor(213, 94, 0),
     }

@@ -18,6 +18,7 @@ mod interval;
 mod markdown;
 mod metric;
 pub mod paper;
+mod reference;
 mod sensitivity;
 pub mod stats;
 mod summary;
@@ -39,6 +40,10 @@ use microassist_envs::Condition;
 pub use figures::{GmmFigure, Rollout, Trajectory};
 pub use interval::{CONFIDENCE, Interval, RESAMPLES};
 pub use metric::{BoxFigure, Metric};
+pub use reference::{
+    CONTROLLER_ALONE_METHOD, ControllerAlone, ControllerAloneJson, ReferenceRecord, StartSummary,
+    height_key,
+};
 pub use sensitivity::{SensitivityPoint, SensitivityRun};
 pub use summary::{
     ALPHA, AttemptCounts, ClaimResult, ClaimTest, ConditionSummary, MetricSummary, PairStatistic,
@@ -221,6 +226,8 @@ pub struct BenchData {
     pub provenance: Provenance,
     /// Figure data.
     pub figures: Figures,
+    /// The reference operators' runs ("The controller alone"); `None`: not run.
+    pub controller_alone: Option<ControllerAlone>,
 }
 
 /// Errors of the report writer.

@@ -134,12 +134,14 @@ pub(crate) fn render(
 
     render_summary(&mut md, data, json);
     render_findings(&mut md, data, json);
+    super::reference::render_controller_alone(&mut md, json.controller_alone.as_ref());
 
     for metric in Metric::PAPER {
         render_table(&mut md, data, json, metric);
     }
     render_per_seed(&mut md, data, json);
     render_misses(&mut md, data, json);
+    super::reference::render_per_start(&mut md, &json.per_start, &data.conditions);
 
     let _ = writeln!(md, "## Table IV: WWL in NASA-TLX — not simulated\n");
     let _ = writeln!(
@@ -335,6 +337,23 @@ fn render_summary(md: &mut String, data: &BenchData, json: &ReportJson) {
     for c in &data.conditions {
         let _ = write!(header, " ({c}) sim | ({c}) paper |");
         rule.push_str("---:|---:|");
+    }
+    let beyond: Vec<&str> = data
+        .conditions
+        .iter()
+        .filter(|c| c.beyond_paper())
+        .map(|c| c.name())
+        .collect();
+    if !beyond.is_empty() {
+        let _ = writeln!(
+            md,
+            "Beyond the paper: {} {} not the paper's system (`c_safe`: condition (c) with P_A(t) \
+             routed around the cell wherever the straight way to it would cross the cell outline \
+             plus 10 µm; `external`: a caller's policy); the paper has no values for {}.\n",
+            beyond.join(", "),
+            if beyond.len() == 1 { "is" } else { "are" },
+            if beyond.len() == 1 { "it" } else { "them" }
+        );
     }
     let _ = writeln!(md, "{header}\n{rule}");
     for metric in Metric::ALL {

@@ -106,7 +106,7 @@ fn column(condition: Condition) -> Option<usize> {
         Condition::A => Some(0),
         Condition::B => Some(1),
         Condition::C => Some(2),
-        Condition::GmmOnly | Condition::External => None,
+        Condition::GmmOnly | Condition::CSafe | Condition::External => None,
     }
 }
 

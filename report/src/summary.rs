@@ -192,6 +192,14 @@ pub struct ReportJson {
     pub claims: Vec<ClaimResult>,
     /// The one-at-a-time sensitivity runs (empty: not run).
     pub sensitivity: Vec<SensitivityPoint>,
+    /// The reference operators (ideal follower, expert) per condition and start height
+    /// (`null`: not run).
+    #[serde(default)]
+    pub controller_alone: Option<crate::ControllerAloneJson>,
+    /// The novices' runs per condition and start height (µm, as written), with the collisions
+    /// by phase.
+    #[serde(default)]
+    pub per_start: BTreeMap<String, BTreeMap<String, crate::StartSummary>>,
     /// Run time.
     pub timing: Timing,
     /// What produced it.
@@ -662,6 +670,8 @@ pub fn summarise(data: &BenchData) -> Result<ReportJson, ReportError> {
         steel_dwass_statistics,
         steel_dwass_per_seed: per_seed,
         sensitivity: sensitivity::summarise(&data.sensitivity),
+        controller_alone: crate::reference::summarise_controller_alone(data),
+        per_start: crate::reference::summarise_per_start(data),
         timing: data.timing.clone(),
         provenance: data.provenance.clone(),
     })

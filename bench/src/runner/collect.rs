@@ -85,6 +85,7 @@ pub fn collect(
             gmm: models.first().and_then(LoadedModels::gmm_figure),
             lstm_rollout: figures.rollout.as_ref().map(fig8_data),
         },
+        controller_alone: None,
     })
 }
 

@@ -9,7 +9,9 @@
 //!    demonstrations recorded with envs and trained with training.
 //! 3. [`run::run_tasks`] — every task on all cores through envs' one batch runner, each
 //!    recorded task logged into the rerun recording as it ends; then the expert's Fig. 10 task
-//!    and training's Fig. 8 rollout ([`run::run_figures`]).
+//!    and training's Fig. 8 rollout ([`run::run_figures`]), and the reference operators of "The
+//!    controller alone" ([`reference::run_reference`]: the ideal follower and the expert with the
+//!    assistance on, on tasks of their own).
 //! 4. [`collect::collect`] — the report's data: task records, figures, timing, provenance;
 //!    then [`sensitivity::run_sensitivity`] — the parameters that act only under assistance, one
 //!    at a time over their literature ranges.
@@ -21,6 +23,7 @@
 pub mod collect;
 pub mod models;
 pub mod plan;
+pub mod reference;
 pub mod run;
 pub mod sensitivity;
 pub mod write;
@@ -178,7 +181,17 @@ pub fn run_scenario(
     let recording = write::open_recording(scenario, options.rrd.as_ref())?;
     let tasks = run::run_tasks(&plan, &models, recording.as_ref(), progress)?;
     let figures = run::run_figures(&plan, models.first(), recording.as_ref(), progress)?;
+    let reference = reference::run_reference(&plan, &models, progress)?;
     let mut data = collect::collect(&plan, &models, tasks, figures, start)?;
+    if let Some(r) = &reference {
+        data.timing.episodes += r.records.len();
+        data.timing.simulated_s += r
+            .records
+            .iter()
+            .map(|t| t.metrics.completion_time_s)
+            .sum::<f64>();
+    }
+    data.controller_alone = reference;
     let unassisted: Vec<_> = data
         .tasks
         .iter()

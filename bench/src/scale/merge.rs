@@ -493,6 +493,8 @@ fn merge_bench(
             gmm: owner.and_then(|b| b.gmm.clone()),
             lstm_rollout: owner.and_then(|b| b.lstm_rollout.clone()),
         },
+        // Reference runs are made by whole runs only; the merged report says so.
+        controller_alone: None,
     };
     let mut written = write_report(out, &data)?;
     if let Some(dir) = parts
