@@ -526,3 +526,28 @@ fn the_cell_model_key_selects_the_oocyte_model() {
         "unknown variant",
     );
 }
+
+#[test]
+fn controller_alone_keys_default_on_and_are_validated_with_their_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("ok.toml");
+    std::fs::write(&path, VALID).unwrap();
+    let s = Scenario::load(&path).unwrap();
+    assert!(s.spec.controller_alone);
+    assert_eq!(s.spec.controller_alone_repetitions, 1);
+    let off = VALID.replace("seed = 1", "seed = 1\ncontroller_alone = false");
+    std::fs::write(&path, off).unwrap();
+    assert!(!Scenario::load(&path).unwrap().spec.controller_alone);
+    assert_refused(
+        &VALID.replace("seed = 1", "seed = 1\ncontroller_alone_repetitions = 0"),
+        3,
+        "controller_alone_repetitions",
+        "must be 1–20",
+    );
+    assert_refused(
+        &VALID.replace("seed = 1", "seed = 1\ncontroller_alone = 3"),
+        3,
+        "controller_alone",
+        "invalid type",
+    );
+}

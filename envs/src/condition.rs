@@ -31,6 +31,7 @@ pub enum Condition {
     /// along the route around the cell wherever the straight segment from the tip to (c)'s
     /// `P_A(t)` would cross the cell outline plus `CROSSING_MARGIN_UM`
     /// (`microassist_policies::GmmLstmSafe`), on the haptic device.
+    #[cfg_attr(feature = "clap", value(name = "c_safe"))]
     CSafe,
     /// An assistance policy the caller supplies (a Python function through the `microassist`
     /// package, or any [`ExternalFactory`]) on the haptic device, run against each model set
