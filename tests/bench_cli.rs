@@ -138,7 +138,17 @@ fn check_report_json(json: &serde_json::Value) {
         .iter()
         .map(|p| p["runs"].as_u64().unwrap() - unassisted)
         .sum();
-    assert_eq!(json["timing"]["episodes"], 6 + sensitivity);
+    // The reference operators' runs ("The controller alone"), on by default.
+    let reference: u64 = json["controller_alone"]["results"]
+        .as_object()
+        .unwrap()
+        .values()
+        .flat_map(|by_c| by_c.as_object().unwrap().values())
+        .flat_map(|by_h| by_h.as_object().unwrap().values())
+        .filter_map(|cell| cell["runs"].as_u64())
+        .sum();
+    assert!(reference > 0, "the controller-alone runs ran");
+    assert_eq!(json["timing"]["episodes"], 6 + sensitivity + reference);
     assert!(json["timing"]["simulated_s"].as_f64().unwrap() > 0.0);
     assert!(json["timing"]["wall_s"].as_f64().unwrap() > 0.0);
     let prov = &json["provenance"];

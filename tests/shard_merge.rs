@@ -21,11 +21,13 @@ fn scenario(head: &str, models: &str) -> String {
 }
 
 /// Two novices, (a)/(b)/(c); two synthetic model sets; sensitivity on: every part kind a merge
-/// must put back (runs against K sets, sensitivity points, Fig. 8 and 10 data).
+/// must put back (runs against K sets, sensitivity points, Fig. 8 and 10 data). The reference
+/// operators ("The controller alone") are made by whole runs only, so they are off here: with
+/// them the unsharded report has a section the merged one says was not run.
 fn synthetic() -> String {
     scenario(
         "name = \"shard-synthetic\"\nseed = 11\nconditions = [\"a\", \"b\", \"c\"]\n\
-         operators = [\"A\", \"E\"]",
+         operators = [\"A\", \"E\"]\ncontroller_alone = false",
         "source = \"synthetic\"\ntraining_seeds = 2",
     )
 }
@@ -35,7 +37,7 @@ fn synthetic() -> String {
 fn trained() -> String {
     scenario(
         "name = \"shard-trained\"\nseed = 5\nconditions = [\"a\", \"c\"]\n\
-         operators = [\"B\", \"F\"]\nsensitivity = false",
+         operators = [\"B\", \"F\"]\nsensitivity = false\ncontroller_alone = false",
         "source = \"train\"\ndemonstrations = 2\nsearch_trials = 0",
     )
 }

@@ -19,6 +19,8 @@ seed = 3
 conditions = ["a", "c"]
 operators = ["C", "D"]
 sensitivity = false
+# whole runs only make the reference operators; off so the merged report equals the unsharded one
+controller_alone = false
 
 [tasks]
 initial_heights_um = [0.0, 300.0]
