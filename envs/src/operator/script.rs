@@ -31,7 +31,7 @@
 //!   reference at the rate of their tracking loop, and counts that displacement as their own in
 //!   the height they track. While they have no plan that a force could help with — the first
 //!   look-and-decide pause — and while they move clear of the cell's outline before any z move,
-//!   they hold the tip where their plan puts it instead (see [`hold_phase`]).
+//!   they hold the tip where their plan puts it instead (see `hold_phase`).
 //! - **Display.** The person tracks the displayed assistance position P_A(t) in the image plane
 //!   (a first-order loop at their crossover frequency, McRuer & Jex 1967). The display has no depth.
 
