@@ -169,6 +169,39 @@ fn collision_rates_stay_within_the_margin_of_the_committed_baseline() {
         "collision-rate regression:\n{}",
         failures.join("\n")
     );
+    the_assisted_expert_completes_from_every_start(&report);
+}
+
+/// The controller alone, on the same run: the expert, who does the task unassisted, does not
+/// lose it because a force pulls — under every condition and from every start height of the
+/// controller-alone section, at least 95 % of its tasks are completed (the section's runs are
+/// one per start and model set here, so every one of them).
+fn the_assisted_expert_completes_from_every_start(report: &serde_json::Value) {
+    let expert = report["controller_alone"]["results"]["expert"]
+        .as_object()
+        .expect("the report has the controller-alone section with the expert");
+    let mut cells = 0;
+    let mut short = Vec::new();
+    for (condition, starts) in expert {
+        for (start, r) in starts.as_object().unwrap() {
+            cells += 1;
+            let share = r["completed_share"].as_f64().unwrap();
+            if share < 0.95 {
+                short.push(format!(
+                    "({condition}) from {start} µm: {:.0} % of {} runs completed",
+                    100.0 * share,
+                    r["runs"]
+                ));
+            }
+        }
+    }
+    // Three conditions from the paper's five starts.
+    assert_eq!(cells, 15, "{expert:?}");
+    assert!(
+        short.is_empty(),
+        "the expert with the assistance on leaves tasks unfinished:\n{}",
+        short.join("\n")
+    );
 }
 
 /// Every condition of the baseline whose rate rose by more than the margin, or was not run.

@@ -440,11 +440,13 @@ mod tests {
         assert!(c.watchdog.max_loop_stall_ms < 50.0);
         // The spin tail leaves most of a period to other threads.
         assert!(c.timing.spin_us * 1e-6 * c.timing.device_hz <= 0.25);
-        // The clamp must sit above the paper's f_max (0.8 N) so it never shapes a healthy
-        // controller, and below the Phantom Premium's 1.4 N continuous force.
-        assert!(c.limits.force_clamp_n > 0.8 && c.limits.force_clamp_n < 1.4);
+        // The clamp must sit above the paper's f_max (the controller's default, 0.8 N) so it
+        // never shapes a healthy controller (and the loop accepts the default), and below the
+        // Phantom Premium's 1.4 N continuous force.
+        let f_max = microassist_policies::AssistParams::default().f_max_n;
+        assert!(c.limits.force_clamp_n > f_max && c.limits.force_clamp_n < 1.4);
         // The rate limit must allow 0 → f_max within one 40 ms tick.
-        assert!(c.limits.force_rate_n_per_s >= 0.8 / 0.04);
+        assert!(c.limits.force_rate_n_per_s >= f_max / 0.04);
     }
 
     #[test]

@@ -72,7 +72,12 @@ def test_python_policy_is_a_fourth_column_in_the_same_report(tmp_path):
     assert "external" in md
     rows = list(csv.DictReader((out / "tasks.csv").open()))
     assert sum(r["condition"] == "external" for r in rows) == 8
-    assert len(calls) > 100 and calls.count(0.0) == 8, "one call per tick, one t = 0 per task"
+    # 8 novice tasks, then the controller-alone runs of the policy: the expert and the ideal
+    # follower from each of the 2 start heights (one model set).
+    assert len(calls) > 100 and calls.count(0.0) == 8 + 4, "one call per tick, one t = 0 per task"
+    alone = report["controller_alone"]["results"]
+    assert set(alone["expert"]["external"]) == {"150", "-150"}
+    assert set(alone["ideal_follower"]["external"]) == {"150", "-150"}
 
 
 def test_the_policy_changes_the_outcome_and_the_runs_are_seeded(tmp_path):
@@ -111,6 +116,7 @@ def test_make_policy_gives_each_task_its_own_state(tmp_path):
         return policy
 
     microassist.bench(_scenario(tmp_path), tmp_path / "r", make_policy=make)
-    assert len(made) == 8
+    # one policy per task: 8 novice tasks and 4 controller-alone runs
+    assert len(made) == 8 + 4
     with pytest.raises(ValueError, match="exactly one"):
         microassist.bench(_scenario(tmp_path), tmp_path / "r4")
