@@ -28,6 +28,8 @@ name = "ray-test"
 seed = 21
 conditions = ["a", "b", "c"]
 operators = ["B", "E"]
+# whole runs only make the controller-alone section; a merge says it was not run
+controller_alone = false
 
 [tasks]
 initial_heights_um = [0.0, -300.0]
