@@ -16,6 +16,10 @@ python3 -m venv "$venv"
 # the pinned maturin from requirements-dev.txt builds the wheel (no second download); pip
 # finds it on PATH
 export PATH="$venv/bin:$PATH"
-"$venv/bin/pip" install --quiet --disable-pip-version-check --no-build-isolation ./python
+# with the rerun recordings and the report's figures (the tests record and read them); the
+# package's default features leave both out. `extension-module` (pyproject.toml's `features`)
+# is named again so the wheel has it whether maturin adds these to that list or replaces it.
+MATURIN_PEP517_ARGS="--features extension-module,rerun,figures" \
+    "$venv/bin/pip" install --quiet --disable-pip-version-check --no-build-isolation ./python
 export MICROASSIST_BIN="${MICROASSIST_BIN:-$CARGO_TARGET_DIR/release/microassist}"
 "$venv/bin/python" -m pytest -q python/tests

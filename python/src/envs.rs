@@ -2,7 +2,7 @@
 //! [`OperatorEnv`] that turn their typed observations into dicts of NumPy arrays (the keys of
 //! the Gymnasium `Dict` spaces in `microassist/envs.py`).
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::sync::Mutex;
 
 use microassist_envs::{
@@ -17,12 +17,17 @@ use pyo3::types::{PyDict, PyTuple};
 
 use microassist_bench::scenario::load_assistance;
 use microassist_envs::TaskOutcome;
+#[cfg(feature = "rerun")]
 use microassist_io::recording::{Recording, refuse_existing, task_prefix};
 
+#[cfg(feature = "rerun")]
+use crate::convert::runtime_err;
 use crate::convert::{
     action3, condition, device, info_dict, load_models, metrics_dict, points, reset_options,
-    runtime_err, task_spec, value_err, vec3,
+    task_spec, value_err, vec3,
 };
+#[cfg(feature = "rerun")]
+use std::path::Path;
 
 /// The assistance env's observation as a dict.
 pub fn assist_obs<'py>(
@@ -85,6 +90,8 @@ trait TypedEnv {
     fn spec(&self) -> &TaskSpec;
     fn params(&self) -> &AssistParams;
     fn obs<'py>(&self, py: Python<'py>, o: &Self::Obs) -> PyResult<Bound<'py, PyDict>>;
+    // only a recording (the `rerun` feature) keeps the scenes
+    #[cfg(feature = "rerun")]
     fn keep_scenes(&mut self, keep: bool);
     fn take_outcome(&mut self) -> Option<(TaskSpec, TaskOutcome)>;
 }
@@ -116,6 +123,7 @@ impl TypedEnv for AssistanceEnv {
     fn obs<'py>(&self, py: Python<'py>, o: &AssistanceObs) -> PyResult<Bound<'py, PyDict>> {
         assist_obs(py, o, self.ideal_point_count() > 0)
     }
+    #[cfg(feature = "rerun")]
     fn keep_scenes(&mut self, keep: bool) {
         AssistanceEnv::keep_scenes(self, keep);
     }
@@ -151,6 +159,7 @@ impl TypedEnv for OperatorEnv {
     fn obs<'py>(&self, py: Python<'py>, o: &OperatorObs) -> PyResult<Bound<'py, PyDict>> {
         operate_obs(py, o)
     }
+    #[cfg(feature = "rerun")]
     fn keep_scenes(&mut self, keep: bool) {
         OperatorEnv::keep_scenes(self, keep);
     }
@@ -205,6 +214,7 @@ fn step_py<'py, E: TypedEnv>(
 }
 
 /// A rerun recording of every episode an env runs (`render_mode="rerun"`), saved by `close`.
+#[cfg(feature = "rerun")]
 pub struct Rrd {
     /// Where `close` writes it (`None`: only [`Rrd::save`] does).
     path: Option<PathBuf>,
@@ -212,6 +222,7 @@ pub struct Rrd {
     recording: Recording,
 }
 
+#[cfg(feature = "rerun")]
 impl Rrd {
     /// Refuses an existing `path` now, before any episode runs.
     fn new(path: Option<PathBuf>, label: &'static str) -> PyResult<Self> {
@@ -255,7 +266,46 @@ impl Rrd {
     }
 }
 
+/// Without the `rerun` feature there is no recording: [`start_recording`] refuses to start one,
+/// so no value of this type exists.
+#[cfg(not(feature = "rerun"))]
+pub enum Rrd {}
+
+#[cfg(not(feature = "rerun"))]
+impl Rrd {
+    fn record(
+        &mut self,
+        _spec: &TaskSpec,
+        _outcome: &TaskOutcome,
+        _params: &AssistParams,
+    ) -> PyResult<()> {
+        match *self {}
+    }
+}
+
+/// What asking for a recording says in a build without the `rerun` feature.
+#[cfg(not(feature = "rerun"))]
+const NO_RERUN: &str = "render_mode=\"rerun\" needs the rerun recordings, which this build of \
+    microassist leaves out: build the package with the `rerun` feature \
+    (MATURIN_PEP517_ARGS=\"--features rerun\" pip install ./python, or maturin build --release \
+    --features rerun)";
+
 /// Starts recording (`record`) the episodes, for `close` to write into `rrd` (if given).
+#[cfg(not(feature = "rerun"))]
+fn start_recording<E: TypedEnv>(
+    _env: &mut E,
+    record: bool,
+    _rrd: Option<PathBuf>,
+    _label: &'static str,
+) -> PyResult<Option<Rrd>> {
+    if record {
+        return Err(pyo3::exceptions::PyValueError::new_err(NO_RERUN));
+    }
+    Ok(None)
+}
+
+/// Starts recording (`record`) the episodes, for `close` to write into `rrd` (if given).
+#[cfg(feature = "rerun")]
 fn start_recording<E: TypedEnv>(
     env: &mut E,
     record: bool,
@@ -271,6 +321,17 @@ fn start_recording<E: TypedEnv>(
 
 /// Writes the recording into `path`, or its `rrd` when `path` is `None`; the bytes written
 /// (`None`: no recording, or nowhere to write it). The recording ends here either way.
+#[cfg(not(feature = "rerun"))]
+fn save_recording(rec: &mut Option<Rrd>, _path: Option<PathBuf>) -> PyResult<Option<u64>> {
+    match rec.take() {
+        Some(r) => match r {},
+        None => Ok(None),
+    }
+}
+
+/// Writes the recording into `path`, or its `rrd` when `path` is `None`; the bytes written
+/// (`None`: no recording, or nowhere to write it). The recording ends here either way.
+#[cfg(feature = "rerun")]
 fn save_recording(rec: &mut Option<Rrd>, path: Option<PathBuf>) -> PyResult<Option<u64>> {
     let Some(r) = rec.take() else {
         return Ok(None);

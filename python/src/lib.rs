@@ -21,6 +21,8 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(convert::write_synthetic_models, m)?)?;
     m.add_function(wrap_pyfunction!(convert::operator_names, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    // Whether this build has the rerun recordings (`render_mode="rerun"`; the `rerun` feature).
+    m.add("HAS_RERUN", cfg!(feature = "rerun"))?;
     // The Rust side's bounds, so that the Python spaces cannot drift from them.
     {
         use microassist_envs::devices::phantom_premium_15hf as device;

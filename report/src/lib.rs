@@ -13,6 +13,8 @@
 //! Nothing is ever overwritten: [`write_report`] refuses an output folder that exists and is not
 //! empty, and opens every file with `create_new`.
 
+#[cfg(feature = "figures")]
+mod draw;
 mod figures;
 mod interval;
 mod markdown;
@@ -53,6 +55,7 @@ pub use summary::{
 pub use table::{read_tasks_csv, write_tasks_csv};
 pub use task::PlannedTask;
 
+#[cfg(feature = "figures")]
 use summary::samples;
 
 /// Version of the `report.json` layout; bumped when a key changes meaning or moves. Version 2:
@@ -301,7 +304,10 @@ pub struct WrittenFile {
 pub fn write_report(out: &Path, data: &BenchData) -> Result<Vec<WrittenFile>, ReportError> {
     // Everything is computed and drawn before the folder is touched, so bad data leaves no trace.
     let json = summarise(data)?;
-    let figures = figures::draw_all(data)?;
+    #[cfg(feature = "figures")]
+    let figures = draw::draw_all(data)?;
+    #[cfg(not(feature = "figures"))]
+    let figures: Vec<figures::DrawnFigure> = Vec::new();
     let md = markdown::render(data, &json, &figures)?;
     let json_path = out.join("report.json");
     let json_text = serde_json::to_string_pretty(&json).map_err(|e| ReportError::Io {

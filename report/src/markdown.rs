@@ -168,6 +168,13 @@ pub(crate) fn render(
     {
         let _ = writeln!(md, "![{}]({})\n\n{}\n", f.title, f.file, f.caption);
     }
+    if !cfg!(feature = "figures") {
+        let _ = writeln!(
+            md,
+            "The figures were not drawn (this build has no `figures` feature).\n"
+        );
+        return Ok(md);
+    }
     for (file, what) in [
         ("fig10_trajectories.svg", "Fig. 10 (trajectories)"),
         ("fig6_gmm.svg", "Fig. 6 (GMM means)"),

@@ -11,10 +11,8 @@
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 
-use plotters::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use super::figures::{FONT, colour, padded_range};
 use super::summary::{check_records, condition_mean};
 use super::{Metric, ReportError, TaskRecord};
 use microassist_envs::Condition;
@@ -164,7 +162,7 @@ pub(super) fn summarise(runs: &[SensitivityRun]) -> Vec<SensitivityPoint> {
 }
 
 /// The parameters in first-appearance order, each with its points sorted by value.
-fn by_parameter(points: &[SensitivityPoint]) -> Vec<(&str, Vec<&SensitivityPoint>)> {
+pub(super) fn by_parameter(points: &[SensitivityPoint]) -> Vec<(&str, Vec<&SensitivityPoint>)> {
     let mut out: Vec<(&str, Vec<&SensitivityPoint>)> = Vec::new();
     for p in points {
         match out.iter_mut().find(|(name, _)| *name == p.parameter) {
@@ -281,106 +279,6 @@ pub(super) fn render(md: &mut String, points: &[SensitivityPoint], has_figure: b
              ▲ at the top of a panel: the paper's ordering of (a), (b), (c) holds at that value.\n"
         );
     }
-}
-
-type PlotResult<T> = Result<T, Box<dyn std::error::Error>>;
-
-/// `fig_sensitivity.svg`: a grid of panels, parameters × the paper's metrics.
-pub(super) fn figure(points: &[SensitivityPoint]) -> PlotResult<String> {
-    let groups = by_parameter(points);
-    let (rows, cols) = (groups.len(), Metric::PAPER.len());
-    let mut svg = String::new();
-    {
-        let root = SVGBackend::with_string(&mut svg, (330 * cols as u32, 250 * rows as u32 + 40))
-            .into_drawing_area();
-        root.fill(&WHITE)?;
-        let root = root.titled(
-            "Sensitivity of the verdicts: one parameter at a time",
-            (FONT, 18),
-        )?;
-        let panels = root.split_evenly((rows, cols));
-        for (r, (name, list)) in groups.iter().enumerate() {
-            for (k, metric) in Metric::PAPER.into_iter().enumerate() {
-                panel(&panels[r * cols + k], name, list, metric)?;
-            }
-        }
-        root.present()?;
-    }
-    Ok(svg)
-}
-
-fn panel(
-    area: &DrawingArea<SVGBackend<'_>, plotters::coord::Shift>,
-    name: &str,
-    list: &[&SensitivityPoint],
-    metric: Metric,
-) -> PlotResult<()> {
-    let scale = metric.scale();
-    let xs = list.iter().map(|p| p.value);
-    let (x0, x1) = padded_range(xs);
-    let (y0, y1) = if metric.is_rate() {
-        (-2.0, 105.0)
-    } else {
-        let values = list
-            .iter()
-            .flat_map(|p| p.conditions.values().filter_map(|m| m.get(&metric)))
-            .map(|v| v * scale);
-        let (_, hi) = padded_range(values.chain([0.0]));
-        (0.0, hi * 1.08)
-    };
-    let unit = list.first().map_or("", |p| p.unit.as_str());
-    let mut chart = ChartBuilder::on(area)
-        .caption(format!("{name}: {}", metric.short()), (FONT, 13))
-        .margin(8)
-        .x_label_area_size(30)
-        .y_label_area_size(44)
-        .build_cartesian_2d(x0..x1, y0..y1)?;
-    chart
-        .configure_mesh()
-        .x_labels(5)
-        .y_labels(5)
-        .x_desc(if unit.is_empty() {
-            name.to_string()
-        } else {
-            format!("{name} ({unit})")
-        })
-        .y_desc(format!("{} ({})", metric.short(), metric.unit()))
-        .label_style((FONT, 10))
-        .draw()?;
-    if let Some(d) = list.iter().find(|p| p.is_default) {
-        chart.draw_series(std::iter::once(PathElement::new(
-            vec![(d.value, y0), (d.value, y1)],
-            RGBColor(170, 170, 170).stroke_width(2),
-        )))?;
-    }
-    for c in Condition::ALL {
-        let pts: Vec<(f64, f64)> = list
-            .iter()
-            .filter_map(|p| Some((p.value, p.conditions.get(c.name())?.get(&metric)? * scale)))
-            .collect();
-        if pts.is_empty() {
-            continue;
-        }
-        let col = colour(Some(c));
-        chart
-            .draw_series(LineSeries::new(pts.iter().copied(), col.stroke_width(2)))?
-            .label(format!("({c})"))
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], col.stroke_width(2)));
-        chart.draw_series(pts.iter().map(|&p| Circle::new(p, 3, col.filled())))?;
-    }
-    let top = y1 - 0.04 * (y1 - y0);
-    chart.draw_series(
-        list.iter()
-            .filter(|p| p.paper_ordering.get(&metric) == Some(&true))
-            .map(|p| TriangleMarker::new((p.value, top), 5, BLACK.filled())),
-    )?;
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .label_font((FONT, 10))
-        .draw()?;
-    Ok(())
 }
 
 /// `v` with four significant digits and no trailing zeros (273.8612… → 273.9, 0.0550 → 0.055).

@@ -32,6 +32,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use crate::scenario::{Scenario, ScenarioError};
+#[cfg(feature = "recording")]
 use microassist_io::recording::RecordingError;
 use microassist_report::{ReportError, WrittenFile};
 
@@ -75,6 +76,7 @@ pub enum RunError {
     #[error("writing the report: {0}")]
     Report(#[from] ReportError),
     /// The rerun recording could not be made or written.
+    #[cfg(feature = "recording")]
     #[error("rerun recording: {0}")]
     Recording(#[from] RecordingError),
     /// A file or folder could not be read or written.

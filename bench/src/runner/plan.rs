@@ -10,6 +10,7 @@ use microassist_envs::{
 
 use super::RunError;
 use crate::scenario::{PlannedTask, Scenario};
+#[cfg(feature = "recording")]
 use microassist_io::recording::refuse_existing;
 
 /// Which tasks of a bench a rerun recording holds (`--rrd-tasks`).
@@ -166,6 +167,8 @@ pub fn refuse_non_empty(out: &Path) -> Result<(), RunError> {
 /// The recording's file must not exist and its folder must (or be the output folder, which the
 /// report writer makes), so that it cannot fail after the tasks have run; its task indices must
 /// be in the plan.
+/// Without the `recording` feature, every recording request is refused.
+#[cfg(feature = "recording")]
 fn check_recording(r: &RrdRequest, out: &Path, n: usize, origin: &str) -> Result<(), RunError> {
     refuse_existing(&r.path)?;
     if let Some(dir) = r.path.parent().filter(|d| !d.as_os_str().is_empty())
@@ -187,6 +190,21 @@ fn check_recording(r: &RrdRequest, out: &Path, n: usize, origin: &str) -> Result
         )));
     }
     Ok(())
+}
+
+#[cfg(not(feature = "recording"))]
+fn check_recording(r: &RrdRequest, _out: &Path, _n: usize, _origin: &str) -> Result<(), RunError> {
+    Err(no_recording_feature(r))
+}
+
+/// The refusal of a recording request by a build without the `recording` feature.
+#[cfg(not(feature = "recording"))]
+pub(crate) fn no_recording_feature(r: &RrdRequest) -> RunError {
+    RunError::Refused(format!(
+        "--rrd {}: this build of microassist-bench has no `recording` feature (rerun \
+         recordings); rebuild with it turned on to record",
+        r.path.display()
+    ))
 }
 
 #[cfg(test)]

@@ -2,7 +2,9 @@
 //! figures need beyond the tasks: the expert's Fig. 10 trajectory and the LSTM-alone Fig. 8
 //! rollout.
 
+#[cfg(feature = "recording")]
 use std::sync::Mutex;
+#[cfg(feature = "recording")]
 use std::time::Instant;
 
 use microassist_envs::{
@@ -16,15 +18,18 @@ use microassist_training::rollout::{FIG8_SEED, Rollout, lstm_alone_rollout};
 use super::plan::{Plan, task_spec};
 use super::{LoadedModels, Progress, RunError};
 use crate::scenario::PlannedTask;
+#[cfg(feature = "recording")]
 use microassist_io::recording::{Recording, task_prefix};
 
 /// A rerun recording that tasks are logged into from worker threads as they end, with the time
 /// spent recording (not waiting for the lock), to report its cost.
+#[cfg(feature = "recording")]
 pub struct SharedRecording {
     recording: Mutex<Recording>,
     spent_s: Mutex<f64>,
 }
 
+#[cfg(feature = "recording")]
 impl SharedRecording {
     /// Wraps a new recording.
     pub fn new(recording: Recording) -> Self {
@@ -73,6 +78,26 @@ impl SharedRecording {
             .into_inner()
             .map_err(|_| RunError::Refused("the recording's lock was poisoned".into()))?;
         Ok((rec, spent))
+    }
+}
+
+/// Without the `recording` feature there is no recording: a run that asks for one is refused
+/// before anything runs ([`super::plan::plan`]), so no value of this type exists.
+#[cfg(not(feature = "recording"))]
+pub enum SharedRecording {}
+
+#[cfg(not(feature = "recording"))]
+impl SharedRecording {
+    /// Never called: no value exists.
+    pub fn record(
+        &self,
+        _task: &PlannedTask,
+        _operator: &str,
+        _spec: &TaskSpec,
+        _outcome: &TaskOutcome,
+        _params: &AssistParams,
+    ) -> Result<(), RunError> {
+        match *self {}
     }
 }
 

@@ -3,6 +3,7 @@
 //! R/demos`, `bench --models R/models`).
 
 use std::path::Path;
+#[cfg(feature = "recording")]
 use std::time::Instant;
 
 use microassist_training::dataset::write_demo;
@@ -10,10 +11,12 @@ use microassist_training::dataset::write_demo;
 use super::run::SharedRecording;
 use super::{LoadedModels, RrdRequest, RunError, RunOptions};
 use crate::scenario::Scenario;
+#[cfg(feature = "recording")]
 use microassist_io::recording::Recording;
 use microassist_report::{BenchData, WrittenFile, write_report};
 
 /// A new recording for the run, if `rrd` asks for one.
+#[cfg(feature = "recording")]
 pub fn open_recording(
     scenario: &Scenario,
     rrd: Option<&RrdRequest>,
@@ -23,6 +26,19 @@ pub fn open_recording(
         Ok(SharedRecording::new(Recording::new(&name)?))
     })
     .transpose()
+}
+
+/// No recording without the `recording` feature: [`super::plan::plan`] has refused a run that
+/// asks for one, so this refuses it again rather than run without it.
+#[cfg(not(feature = "recording"))]
+pub fn open_recording(
+    _scenario: &Scenario,
+    rrd: Option<&RrdRequest>,
+) -> Result<Option<SharedRecording>, RunError> {
+    match rrd {
+        Some(r) => Err(super::plan::no_recording_feature(r)),
+        None => Ok(None),
+    }
 }
 
 /// Writes the report into `out`, then the recording, then the models and demonstrations trained
@@ -36,6 +52,9 @@ pub fn write_outputs(
     options: &RunOptions,
 ) -> Result<Vec<WrittenFile>, RunError> {
     let mut written = write_report(out, data)?;
+    #[cfg(not(feature = "recording"))]
+    let _ = (options, recording);
+    #[cfg(feature = "recording")]
     if let (Some(r), Some(rec)) = (&options.rrd, recording) {
         let t0 = Instant::now();
         let (rec, spent_s) = rec.into_inner()?;

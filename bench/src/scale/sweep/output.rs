@@ -14,6 +14,7 @@ use std::fs::OpenOptions;
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
 
+#[cfg(feature = "figures")]
 use plotters::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -418,6 +419,14 @@ fn md_front(s: &mut String, points: &[Evaluated], p: &ParetoJson) {
             by[&Metric::SuccessRate]
         );
     }
+    if !cfg!(feature = "figures") {
+        let _ = writeln!(
+            s,
+            "\nThe Pareto figure was not drawn (this build has no `figures` feature). Every \
+             point is in `sweep.csv`."
+        );
+        return;
+    }
     let _ = writeln!(
         s,
         "\n![Pareto figure](fig_pareto.svg)\n\nCollision rate against task time, one dot a point, \
@@ -428,6 +437,7 @@ fn md_front(s: &mut String, points: &[Evaluated], p: &ParetoJson) {
 
 /// Success rate → colour, from dark blue (0) to yellow (1) through teal (viridis' ends and
 /// middle).
+#[cfg(feature = "figures")]
 fn shade(v: f64) -> RGBColor {
     let stops = [
         (68.0, 1.0, 84.0),
@@ -445,6 +455,7 @@ fn shade(v: f64) -> RGBColor {
 }
 
 /// `fig_pareto.svg`.
+#[cfg(feature = "figures")]
 pub fn figure(points: &[Evaluated]) -> Result<String, Box<dyn std::error::Error>> {
     let xy: Vec<(f64, f64, f64, usize)> = points
         .iter()
@@ -527,7 +538,11 @@ pub fn write_sweep(
         rounds_done,
         points: points.to_vec(),
     };
-    let fig = figure(points).map_err(|e| std::io::Error::other(format!("fig_pareto.svg: {e}")))?;
+    #[cfg(feature = "figures")]
+    let fig =
+        Some(figure(points).map_err(|e| std::io::Error::other(format!("fig_pareto.svg: {e}")))?);
+    #[cfg(not(feature = "figures"))]
+    let fig: Option<String> = None;
     let assistance = assistance_files(sweep, points, &p)?;
     let mut files: Vec<(String, String, String)> = vec![
         (
@@ -541,7 +556,6 @@ pub fn write_sweep(
             serde_json::to_string_pretty(&p).map_err(std::io::Error::other)? + "\n",
             "the Pareto front, the paper point, the parameters' rank correlations",
         ),
-        ("fig_pareto.svg", fig, "collision rate vs task time"),
         (
             "sweep.md",
             markdown(sweep, points, &p),
@@ -551,6 +565,16 @@ pub fn write_sweep(
     .into_iter()
     .map(|(n, t, w)| (n.to_string(), t, w.to_string()))
     .collect();
+    if let Some(fig) = fig {
+        files.insert(
+            3,
+            (
+                "fig_pareto.svg".into(),
+                fig,
+                "collision rate vs task time".into(),
+            ),
+        );
+    }
     files.extend(assistance);
     if microassist_core::output::is_occupied(out)? {
         return Err(std::io::Error::other(microassist_core::output::refusal(
