@@ -20,12 +20,14 @@ mod interval;
 mod markdown;
 mod metric;
 pub mod paper;
+mod records;
 mod reference;
 mod sensitivity;
 pub mod stats;
 mod summary;
 mod table;
 mod task;
+mod text;
 
 use std::collections::BTreeMap;
 use std::fs::{File, OpenOptions};
@@ -42,6 +44,7 @@ use microassist_envs::Condition;
 pub use figures::{GmmFigure, Rollout, Trajectory};
 pub use interval::{CONFIDENCE, Interval, RESAMPLES};
 pub use metric::{BoxFigure, Metric};
+pub use records::training_seeds;
 pub use reference::{
     CONTROLLER_ALONE_METHOD, ControllerAlone, ControllerAloneJson, ReferenceRecord, StartSummary,
     height_key,
@@ -50,7 +53,6 @@ pub use sensitivity::{SensitivityPoint, SensitivityRun};
 pub use summary::{
     ALPHA, AttemptCounts, ClaimResult, ClaimTest, ConditionSummary, MetricSummary, PairStatistic,
     PairTest, PairTests, ReportJson, SeedSummary, pair_name, steel_dwass_all, summarise,
-    training_seeds,
 };
 pub use table::{read_tasks_csv, write_tasks_csv};
 pub use task::PlannedTask;

@@ -7,27 +7,11 @@
 use std::fmt::Write as _;
 
 use super::figures::DrawnFigure;
+use super::sensitivity::{self, SensitivityPoint, by_parameter};
 use super::summary::{ALPHA, MetricSummary};
-use super::{BenchData, Metric, ReportError, ReportJson, interval, paper, sensitivity};
+use super::text::{decimals_for, fmt_value, ordering};
+use super::{BenchData, Metric, ReportError, ReportJson, interval, paper};
 use microassist_envs::Condition;
-
-pub(super) fn fmt_value(v: f64, unit: &str) -> String {
-    if unit.is_empty() {
-        format!("{v:.1}")
-    } else {
-        format!("{v:.1} {unit}")
-    }
-}
-
-/// Decimals that print `v` with `figures` significant figures (none for zero or a non-finite
-/// value, and none past the units digit).
-pub(super) fn decimals_for(v: f64, figures: i32) -> usize {
-    if v == 0.0 || !v.is_finite() {
-        0
-    } else {
-        (figures - 1 - v.abs().log10().floor() as i32).max(0) as usize
-    }
-}
 
 /// The paper's numbers as printed: three significant figures (71.5, 27.0, 2.28), zero as "0".
 fn fmt_paper(v: f64, unit: &str) -> String {
@@ -45,20 +29,6 @@ fn fmt_p(p: f64) -> String {
     } else {
         format!("{p:.4}")
     }
-}
-
-/// "c < a < b" (ascending), "=" between equal values.
-pub(super) fn ordering(values: &[(Condition, f64)]) -> String {
-    let mut v = values.to_vec();
-    v.sort_by(|x, y| x.1.total_cmp(&y.1));
-    let mut s = String::new();
-    for (i, (c, value)) in v.iter().enumerate() {
-        if i > 0 {
-            s.push_str(if *value == v[i - 1].1 { " = " } else { " < " });
-        }
-        s.push_str(c.name());
-    }
-    s
 }
 
 pub(crate) fn render(
@@ -159,7 +129,7 @@ pub(crate) fn render(
     render_tests(&mut md, data, json);
 
     let has = |file: &str| figures.iter().any(|f| f.file == file);
-    sensitivity::render(&mut md, &json.sensitivity, has(sensitivity::FIGURE_FILE));
+    render_sensitivity(&mut md, &json.sensitivity, has(sensitivity::FIGURE_FILE));
 
     let _ = writeln!(md, "## Figures\n");
     for f in figures
@@ -609,6 +579,125 @@ fn fmt_p_marked(p: f64) -> String {
     format!("{}{}", fmt_p(p), if p < ALPHA { " *" } else { "" })
 }
 
+/// The paper's ordering of (a), (b), (c) for `metric` ("c < a < b"), empty without a table.
+fn paper_order_text(metric: Metric) -> String {
+    let Some(table) = metric.paper_table() else {
+        return String::new();
+    };
+    let avg: Vec<(Condition, f64)> = [Condition::A, Condition::B, Condition::C]
+        .into_iter()
+        .filter_map(|c| Some((c, table.average(c)?)))
+        .collect();
+    ordering(&avg)
+}
+
+/// The sensitivity section of `report.md`.
+fn render_sensitivity(md: &mut String, points: &[SensitivityPoint], has_figure: bool) {
+    let _ = writeln!(
+        md,
+        "## Sensitivity to the parameters that act only under assistance\n"
+    );
+    if points.is_empty() {
+        let _ = writeln!(
+            md,
+            "The sensitivity runs were not run for this report: the verdicts above rest on the \
+             default value of each parameter that acts only under assistance.\n"
+        );
+        return;
+    }
+    let orders: Vec<String> = Metric::PAPER
+        .iter()
+        .map(|m| format!("{} {}", m.short(), paper_order_text(*m)))
+        .collect();
+    let _ = writeln!(
+        md,
+        "One parameter at a time over its literature range, every other at its default, with \
+         fixed models. Each value is the condition's mean (over operators, then model sets). ✓ marks \
+         a metric whose simulated ordering of (a), (b), (c) is the paper's ({}); ✗ one where it is \
+         not. **bold**: the centre of the range. For the stylus scale (`env.` keys) that is the \
+         scenario's value, the one the tables above ran with; for a trait drawn per operator \
+         (`haptic.` keys) every operator is pinned at it, while the tables above ran with each \
+         operator's own draw. The centre rows of the drawn traits differ only in which one trait \
+         is pinned, so their spread bounds what this section resolves: a difference smaller than \
+         it is within the runs' own noise.\n",
+        orders.join(", ")
+    );
+    for (name, list) in by_parameter(points) {
+        let first = list[0];
+        let unit = if first.unit.is_empty() {
+            String::new()
+        } else {
+            format!(" ({})", first.unit)
+        };
+        let _ = writeln!(md, "### {name}{unit}\n\nRange from: {}.\n", first.source);
+        let conds: Vec<Condition> = Condition::ALL
+            .into_iter()
+            .filter(|c| list.iter().any(|p| p.conditions.contains_key(c.name())))
+            .collect();
+        let mut header = String::from("| value |");
+        let mut rule = String::from("|---:|");
+        for m in Metric::PAPER {
+            for c in &conds {
+                let _ = write!(header, " {} ({c}) |", m.short());
+                rule.push_str("---:|");
+            }
+            let _ = write!(header, " {} order |", m.short());
+            rule.push_str(":---:|");
+        }
+        let _ = writeln!(md, "{header}\n{rule}");
+        for p in list {
+            let value = if p.is_default {
+                format!("**{}**", significant(p.value))
+            } else {
+                significant(p.value)
+            };
+            let mut row = format!("| {value} |");
+            for m in Metric::PAPER {
+                for c in &conds {
+                    let v = p
+                        .conditions
+                        .get(c.name())
+                        .and_then(|ms| ms.get(&m))
+                        .map_or("—".into(), |v| fmt_value(v * m.scale(), m.unit()));
+                    let _ = write!(row, " {v} |");
+                }
+                let mark = match p.paper_ordering.get(&m) {
+                    Some(true) => "✓",
+                    Some(false) => "✗",
+                    None => "—",
+                };
+                let _ = write!(row, " {mark} |");
+            }
+            let _ = writeln!(md, "{row}");
+        }
+        md.push('\n');
+    }
+    if has_figure {
+        let _ = writeln!(
+            md,
+            "![Sensitivity of time, P_c and P_s to each parameter]({})\n\n\
+             Sensitivity: per parameter (rows) the mean task completion time, P_c and P_s \
+             (columns) of each condition against the parameter's value; grey line: the default; \
+             ▲ at the top of a panel: the paper's ordering of (a), (b), (c) holds at that value.\n",
+            sensitivity::FIGURE_FILE
+        );
+    }
+}
+
+/// `v` with four significant digits and no trailing zeros (273.8612… → 273.9, 0.0550 → 0.055).
+fn significant(v: f64) -> String {
+    if v == 0.0 || !v.is_finite() {
+        return format!("{v}");
+    }
+    let decimals = decimals_for(v, 4);
+    let s = format!("{v:.decimals$}");
+    if s.contains('.') {
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        s
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -628,5 +717,16 @@ mod tests {
         use Condition::*;
         assert_eq!(ordering(&[(A, 40.5), (B, 50.0), (C, 29.6)]), "c < a < b");
         assert_eq!(ordering(&[(A, 1.0), (B, 1.0), (C, 0.5)]), "c < a = b");
+    }
+
+    #[test]
+    fn values_print_with_four_significant_digits() {
+        assert_eq!(significant(273.861_278_752_583_1), "273.9");
+        assert_eq!(significant(0.055), "0.055");
+        assert_eq!(significant(0.175), "0.175");
+        assert_eq!(significant(3.5), "3.5");
+        assert_eq!(significant(150.0), "150");
+        assert_eq!(significant(0.123_456), "0.1235");
+        assert_eq!(significant(0.0), "0");
     }
 }

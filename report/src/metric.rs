@@ -11,8 +11,6 @@
 use microassist_envs::TaskMetrics;
 use serde::{Deserialize, Serialize};
 
-use super::paper::{self, PaperTable};
-
 /// A metric of the report. The serde name is the key used in `report.json` (and, for the paper's
 /// three, the `TaskMetrics` field of the same name in `tasks.csv` and `episode --json`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
@@ -140,16 +138,6 @@ impl Metric {
             | Metric::Misses
             | Metric::ContactCollisionRate => true,
             Metric::SuccessRate | Metric::ContactSuccessRate => false,
-        }
-    }
-
-    /// The paper's table of this metric.
-    pub fn paper_table(self) -> Option<PaperTable> {
-        match self {
-            Metric::CompletionTime => Some(paper::TABLE_I),
-            Metric::CollisionRate => Some(paper::TABLE_II),
-            Metric::SuccessRate => Some(paper::TABLE_III),
-            _ => None,
         }
     }
 

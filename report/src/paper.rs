@@ -110,6 +110,19 @@ fn column(condition: Condition) -> Option<usize> {
     }
 }
 
+impl Metric {
+    /// The paper's table of this metric (here, beside the tables, so that `metric.rs` needs
+    /// nothing of this module).
+    pub fn paper_table(self) -> Option<PaperTable> {
+        match self {
+            Metric::CompletionTime => Some(TABLE_I),
+            Metric::CollisionRate => Some(TABLE_II),
+            Metric::SuccessRate => Some(TABLE_III),
+            _ => None,
+        }
+    }
+}
+
 /// A claim of the paper's Sec. V-B about one pair of conditions.
 #[derive(Debug, Clone, Copy)]
 pub struct PaperClaim {
