@@ -13,17 +13,21 @@
 //! Nothing is ever overwritten: [`write_report`] refuses an output folder that exists and is not
 //! empty, and opens every file with `create_new`.
 
+#[cfg(feature = "figures")]
+mod draw;
 mod figures;
 mod interval;
 mod markdown;
 mod metric;
 pub mod paper;
+mod records;
 mod reference;
 mod sensitivity;
 pub mod stats;
 mod summary;
 mod table;
 mod task;
+mod text;
 
 use std::collections::BTreeMap;
 use std::fs::{File, OpenOptions};
@@ -40,6 +44,7 @@ use microassist_envs::Condition;
 pub use figures::{GmmFigure, Rollout, Trajectory};
 pub use interval::{CONFIDENCE, Interval, RESAMPLES};
 pub use metric::{BoxFigure, Metric};
+pub use records::training_seeds;
 pub use reference::{
     CONTROLLER_ALONE_METHOD, ControllerAlone, ControllerAloneJson, ReferenceRecord, StartSummary,
     height_key,
@@ -48,11 +53,11 @@ pub use sensitivity::{SensitivityPoint, SensitivityRun};
 pub use summary::{
     ALPHA, AttemptCounts, ClaimResult, ClaimTest, ConditionSummary, MetricSummary, PairStatistic,
     PairTest, PairTests, ReportJson, SeedSummary, pair_name, steel_dwass_all, summarise,
-    training_seeds,
 };
 pub use table::{read_tasks_csv, write_tasks_csv};
 pub use task::PlannedTask;
 
+#[cfg(feature = "figures")]
 use summary::samples;
 
 /// Version of the `report.json` layout; bumped when a key changes meaning or moves. Version 2:
@@ -301,7 +306,10 @@ pub struct WrittenFile {
 pub fn write_report(out: &Path, data: &BenchData) -> Result<Vec<WrittenFile>, ReportError> {
     // Everything is computed and drawn before the folder is touched, so bad data leaves no trace.
     let json = summarise(data)?;
-    let figures = figures::draw_all(data)?;
+    #[cfg(feature = "figures")]
+    let figures = draw::draw_all(data)?;
+    #[cfg(not(feature = "figures"))]
+    let figures: Vec<figures::DrawnFigure> = Vec::new();
     let md = markdown::render(data, &json, &figures)?;
     let json_path = out.join("report.json");
     let json_text = serde_json::to_string_pretty(&json).map_err(|e| ReportError::Io {
