@@ -6,7 +6,7 @@
 
 mod bench;
 mod convert;
-mod envs;
+mod env_classes;
 mod vector;
 
 use pyo3::prelude::*;
@@ -14,8 +14,8 @@ use pyo3::prelude::*;
 /// The extension module.
 #[pymodule]
 fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
-    m.add_class::<envs::AssistEnv>()?;
-    m.add_class::<envs::OperateEnv>()?;
+    m.add_class::<env_classes::AssistEnv>()?;
+    m.add_class::<env_classes::OperateEnv>()?;
     m.add_class::<vector::VecAssistEnv>()?;
     m.add_function(wrap_pyfunction!(bench::bench, m)?)?;
     m.add_function(wrap_pyfunction!(convert::write_synthetic_models, m)?)?;

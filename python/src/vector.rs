@@ -13,7 +13,7 @@ use pyo3::types::{PyDict, PyTuple};
 use rayon::prelude::*;
 
 use crate::convert::value_err;
-use crate::envs::{AssistArgs, build_assistance, inner};
+use crate::env_classes::{AssistArgs, build_assistance, inner};
 
 /// N assistance envs stepped together (see the module docs).
 #[pyclass(module = "microassist._native")]
