@@ -298,7 +298,7 @@ fn the_parser_reads_every_citation_form_and_reports_what_is_wrong() {
          /// \"Sensors, devices and operators\" and \"Episodes,\n\
          /// attempts, metrics\"; two in a row.\n\
          // A section that does not exist: docs/{NAME}, \"No such heading\".\n\
-         # A copy beside the repository: ../shared/{NAME}, \"Physics\".\n\
+         # A copy beside the repository: ../elsewhere/{NAME}, \"Physics\".\n\
          A bare name where none lies: {NAME}.\n\
          Not the design: MY{NAME}, {NAME}x.\n\
          Open: docs/{NAME}, \"Physics\n"
@@ -312,7 +312,7 @@ fn the_parser_reads_every_citation_form_and_reports_what_is_wrong() {
         })
         .collect();
     let design = format!("docs/{NAME}");
-    let shared = format!("../shared/{NAME}");
+    let outside = format!("../elsewhere/{NAME}");
     assert_eq!(
         summary,
         vec![
@@ -329,7 +329,7 @@ fn the_parser_reads_every_citation_form_and_reports_what_is_wrong() {
                 ]
             ),
             (6, design.as_str(), vec!["No such heading"]),
-            (7, shared.as_str(), vec!["Physics"]),
+            (7, outside.as_str(), vec!["Physics"]),
             (8, NAME, vec![]),
             (10, design.as_str(), vec![]),
         ]
@@ -341,7 +341,7 @@ fn the_parser_reads_every_citation_form_and_reports_what_is_wrong() {
     let expect = [
         "tests/virtual.rs:6: cites `docs/",
         "\"No such heading\", but docs/",
-        "tests/virtual.rs:7: cites `../shared/",
+        "tests/virtual.rs:7: cites `../elsewhere/",
         "tests/virtual.rs:8: cites `DESIGN",
         "tests/virtual.rs:10: a quoted heading",
     ];
