@@ -426,18 +426,16 @@ impl Rig for SimRig {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use microassist_envs::{default_operators, find_operator};
     use microassist_hardware::{Fault, HardwareConfig, RealClock, RtLoop};
     use microassist_policies::{AssistParams, GmmLstm, synthetic_models};
 
-    /// The envs world drives the loop end to end on a real clock: tracker and encoders arrive
-    /// at 25 Hz, the loop arms, the controller's force reaches the world, nothing times out.
-    /// (The bounds are relaxed: a shared CI machine descheduling this thread or the world's is
-    /// not what this test is about; the default bounds are tested in microassist-hardware.)
-    #[test]
-    fn sim_world_feeds_the_loop_and_receives_its_force() {
+    /// The loop config of the sim-backend tests: a 250 Hz device and watchdog bounds relaxed for
+    /// a shared CI machine (the default bounds are tested in microassist-hardware), a 0.2 s
+    /// enable ramp.
+    pub(crate) fn relaxed_config() -> HardwareConfig {
         let mut cfg = HardwareConfig::default();
         cfg.timing.device_hz = 250.0;
         cfg.watchdog.device_periods = 50.0;
@@ -445,6 +443,16 @@ mod tests {
         cfg.watchdog.manipulator_periods = 5.0;
         cfg.watchdog.max_loop_stall_ms = 200.0;
         cfg.limits.enable_ramp_s = 0.2;
+        cfg
+    }
+
+    /// The envs world drives the loop end to end on a real clock: tracker and encoders arrive
+    /// at 25 Hz, the loop arms, the controller's force reaches the world, nothing times out.
+    /// (The bounds are relaxed: a shared CI machine descheduling this thread or the world's is
+    /// not what this test is about; the default bounds are tested in microassist-hardware.)
+    #[test]
+    fn sim_world_feeds_the_loop_and_receives_its_force() {
+        let cfg = relaxed_config();
         let ops = default_operators();
         let op = find_operator(&ops, "A").unwrap();
         let rig = SimRig::new(

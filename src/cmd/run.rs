@@ -452,6 +452,8 @@ mod tests {
     use super::*;
     use microassist_hardware::HardwareError;
     use microassist_policies::equations;
+
+    use crate::sim_backend::tests::relaxed_config;
     use microassist_policies::{ControllerInput, Vec3};
 
     /// Not the paper's values in any key: f_max well below 0.8 N, d3 and the α ramp moved.
@@ -465,21 +467,10 @@ mod tests {
         (d, p)
     }
 
-    fn cfg() -> HardwareConfig {
-        let mut cfg = HardwareConfig::default();
-        cfg.timing.device_hz = 250.0;
-        cfg.watchdog.device_periods = 50.0;
-        cfg.watchdog.tracker_periods = 5.0;
-        cfg.watchdog.manipulator_periods = 5.0;
-        cfg.watchdog.max_loop_stall_ms = 200.0;
-        cfg.limits.enable_ramp_s = 0.2;
-        cfg
-    }
-
     /// The loop on the sim backend for `secs` of accelerated time with controller (c) built
     /// from `file` (`None`: the paper's values); its largest force, N.
     fn max_force(file: Option<&PathBuf>, secs: u64) -> f64 {
-        let cfg = cfg();
+        let cfg = relaxed_config();
         let used = assistance(&file.cloned()).unwrap();
         let (c, _) = controller(&None, &used.params).unwrap();
         let op = find_operator(&default_operators(), "A").unwrap();
@@ -548,7 +539,7 @@ mod tests {
         let (_d, path) = write(&FILE.replace("f_max_n = 0.3", "f_max_n = 1.2"));
         let used = assistance(&Some(path)).unwrap();
         let (c, _) = controller(&None, &used.params).unwrap();
-        let cfg = cfg();
+        let cfg = relaxed_config();
         let op = find_operator(&default_operators(), "A").unwrap();
         let rig = SimRig::new(op, 150.0, 3, 25.0, 250.0, cfg.mapping.um_per_mm).unwrap();
         let Err(e) = RtLoop::new(&cfg, AcceleratedClock::new(1.0), rig, c, None) else {
