@@ -195,8 +195,8 @@ fn the_assisted_expert_completes_from_every_start(report: &serde_json::Value) {
             }
         }
     }
-    // Three conditions from the paper's five starts.
-    assert_eq!(cells, 15, "{expert:?}");
+    // Three conditions and, beside (c), the cell-aware c_safe, from the paper's five starts.
+    assert_eq!(cells, 20, "{expert:?}");
     assert!(
         short.is_empty(),
         "the expert with the assistance on leaves tasks unfinished:\n{}",

@@ -57,10 +57,26 @@ fn the_main_job_writes_a_full_report_into_a_fresh_folder_and_overwrites_nothing(
     ] {
         assert!(out.join(f).is_file(), "{f} missing from {}", out.display());
     }
-    // the demonstrations the models were trained on load back as a dataset (the paper.toml
-    // scenario records 12)
+    // the demonstrations the models were trained on load back as a dataset; paper.toml records
+    // until the paper's data lengths (2000 GMM samples, 1470 + 630 LSTM samples) and fits the
+    // GMM on the first 2000
     let demos = microassist_training::dataset::load_dir(&out.join("demos")).unwrap();
-    assert_eq!(demos.len(), 12);
+    let samples: usize = demos.iter().map(|d| d.len()).sum();
+    assert!(
+        demos.len() >= 6 && samples >= 2100,
+        "{} demos, {samples} samples",
+        demos.len()
+    );
+    let last = demos.last().map_or(0, |d| d.len());
+    assert!(
+        samples - last < 2100,
+        "recording stopped once the lengths were reached"
+    );
+    let training: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(out.join("models/training-report.json")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(training["gmm"]["samples"], 2000);
     // the paper's protocol: six novices × three conditions × five tasks; the (b) and (c) tasks
     // run once against each of the scenario's five model sets, the (a) tasks once
     let rows = std::fs::read_to_string(out.join("tasks.csv"))
@@ -71,6 +87,11 @@ fn the_main_job_writes_a_full_report_into_a_fresh_folder_and_overwrites_nothing(
     let report: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
     assert_eq!(report["provenance"]["scenario"], "paper");
+    let protocol = &report["provenance"]["protocol"];
+    assert_eq!(protocol["start_reading"], "cell_top");
+    assert_eq!(protocol["demonstrations"]["start"], "beside_cell");
+    assert_eq!(protocol["demonstrations"]["gmm_samples"], 2000);
+    assert_eq!(protocol["demonstrations"]["count"], serde_json::Value::Null);
     for c in ["a", "b", "c"] {
         assert_eq!(report["conditions"][c]["tasks"], 30, "condition {c}");
         let rate = report["conditions"][c]["collision_rate"]["mean"]
@@ -142,6 +163,9 @@ fn per_seed_results_and_intervals(report: &serde_json::Value, md: &str) {
         "## Misses and contact rates",
         "## Sensitivity to the parameters that act only under assistance",
         "(fig_sensitivity.svg)",
+        "## The controller alone",
+        "## Results per start height (novices)",
+        "Protocol: start heights read from the cell top",
     ] {
         assert!(md.contains(section), "report.md lacks {section:?}");
     }
@@ -149,6 +173,25 @@ fn per_seed_results_and_intervals(report: &serde_json::Value, md: &str) {
         assert!(
             md.contains(&format!("| {seed} | time |")),
             "report.md: seed {seed}"
+        );
+    }
+    // per start height, the novices' and the reference operators' means carry their intervals;
+    // the controller alone has the cell-aware c_safe beside the paper's (c)
+    for c in ["a", "b", "c"] {
+        for h in ["0", "150", "-150", "300", "-300"] {
+            let cell = &report["per_start"][c][h];
+            let i = &cell["intervals"]["collision_rate"];
+            let (low, high) = (i["low"].as_f64().unwrap(), i["high"].as_f64().unwrap());
+            let mean = cell["collision_rate"].as_f64().unwrap();
+            assert!(low <= mean && mean <= high, "per_start {c} {h}: {cell}");
+        }
+    }
+    for c in ["b", "c", "c_safe"] {
+        let cell = &report["controller_alone"]["results"]["ideal_follower"][c]["-150"];
+        assert_eq!(cell["runs"], 5, "{c}: one run per model set");
+        assert!(
+            cell["intervals"]["collision_rate"]["low"].is_f64(),
+            "{c}: {cell}"
         );
     }
     // the results table: every cell of a simulated condition has its interval

@@ -153,6 +153,7 @@ fn bench(tasks: Vec<TaskRecord>, figures: Figures) -> BenchData {
             version: "0.1.0-test".into(),
             models_sha256: BTreeMap::from([("gmm.json".to_string(), "ab".repeat(32))]),
             model_sets: Vec::new(),
+            protocol: Default::default(),
         },
         figures,
         sensitivity: Vec::new(),

@@ -322,11 +322,95 @@ fn missing_keys_are_refused() {
         "models.path",
         "needs `path`",
     );
+}
+
+/// The `[demos]` table and `tasks.start_reading`: the protocol's defaults (the paper's data
+/// lengths, the expert beside the cell, heights from the cell top), their validation with the
+/// file's line and key, and what the runner gets from them.
+#[test]
+fn demos_and_start_reading_are_protocol_keys_with_the_papers_defaults() {
+    use microassist::scenario::{DemoStartKind, DemosSection};
+    use microassist_envs::StartReading;
+    let train = VALID.replace("source = \"synthetic\"", "source = \"train\"");
+    let s = Scenario::from_toml_str(&train, "t.toml").unwrap();
+    assert_eq!(s.spec.tasks.start_reading, StartReading::CellTop);
+    let ModelSource::Train {
+        demonstrations,
+        demos,
+        start_reading,
+        ..
+    } = s.model_source()
+    else {
+        panic!("train")
+    };
+    assert_eq!(demonstrations, None, "by default the data lengths decide");
+    assert_eq!(demos, DemosSection::default());
+    assert_eq!(
+        (
+            demos.gmm_samples,
+            demos.lstm_train_samples,
+            demos.lstm_validation_samples
+        ),
+        (2000, 1470, 630)
+    );
+    assert_eq!(demos.min_samples(), 2100);
+    assert!((demos.val_fraction() - 0.3).abs() < 1e-12);
+    assert_eq!(start_reading, StartReading::CellTop);
+
+    let chosen = train.replace("[tasks]\n", "[tasks]\nstart_reading = \"cell_centre\"\n")
+        + "\n[demos]\nstart = \"mix\"\ngmm_samples = 500\n";
+    let s = Scenario::from_toml_str(&chosen, "t.toml").unwrap();
+    let ModelSource::Train {
+        demos,
+        start_reading,
+        ..
+    } = s.model_source()
+    else {
+        panic!("train")
+    };
+    assert_eq!(demos.start, DemoStartKind::Mix);
+    assert_eq!(demos.gmm_samples, 500);
+    assert_eq!(
+        demos.lstm_train_samples, 1470,
+        "unset keys keep the paper's"
+    );
+    assert_eq!(start_reading, StartReading::CellCentre);
+
     assert_refused(
-        &VALID.replace("source = \"synthetic\"", "source = \"train\""),
-        23,
-        "models.demonstrations",
-        "needs `demonstrations`",
+        &(train.clone() + "\n[demos]\nstart = \"anywhere\"\n"),
+        27,
+        "demos.start",
+        "unknown variant",
+    );
+    assert_refused(
+        &(train.clone() + "\n[demos]\ngmm_samples = 10\n"),
+        27,
+        "demos.gmm_samples",
+        "at least 20",
+    );
+    assert_refused(
+        &(train.clone() + "\n[demos]\nlstm_validation_samples = 0\n"),
+        27,
+        "demos.lstm_validation_samples",
+        "at least 1",
+    );
+    assert_refused(
+        &(train + "\n[demos]\nstarts = \"mix\"\n"),
+        27,
+        "demos.starts",
+        "unknown field",
+    );
+    assert_refused(
+        &(VALID.to_string() + "\n[demos]\nstart = \"mix\"\n"),
+        26,
+        "demos",
+        "only applies to `source = \"train\"`",
+    );
+    assert_refused(
+        &VALID.replace("[tasks]\n", "[tasks]\nstart_reading = \"cell_bottom\"\n"),
+        7,
+        "tasks.start_reading",
+        "unknown variant",
     );
 }
 

@@ -29,7 +29,12 @@
 //!
 //! [models]
 //! source = "train"                      # or "dir" (with path) or "synthetic"
-//! demonstrations = 12
+//!
+//! [demos]                               # optional, these are the defaults (the paper's)
+//! start = "beside_cell"                 # or "paper_starts", "mix"
+//! gmm_samples = 2000
+//! lstm_train_samples = 1470
+//! lstm_validation_samples = 630
 //! ```
 //!
 //! # Heights
@@ -65,8 +70,10 @@ use std::ops::Range;
 use std::path::{Path, PathBuf};
 
 use microassist_core::{BadValue, check};
+use microassist_envs::StartReading;
 use microassist_policies::{AssistParams, PolicyError};
 use microassist_sim::OocyteModel;
+use microassist_training::record::DemoStarts;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
@@ -117,6 +124,115 @@ pub struct TasksSection {
     /// Same episodes in every condition (common random numbers). Optional, default `true`.
     #[serde(default = "default_true")]
     pub paired_conditions: bool,
+    /// Which z of the cell `initial_heights_um` is read from: `cell_top` (the default, the
+    /// paper's own reference point) or `cell_centre`; x and y start at the cell centre either
+    /// way. Optional.
+    #[serde(default, skip_serializing_if = "is_cell_top")]
+    pub start_reading: StartReading,
+}
+
+fn is_cell_top(r: &StartReading) -> bool {
+    *r == StartReading::CellTop
+}
+
+/// Where the expert's demonstrations start (`[demos] start`; docs/DESIGN.md, "Demonstrations").
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DemoStartKind {
+    /// In the working region beside the cell (the default).
+    #[default]
+    BesideCell,
+    /// From the paper's five task starts over the cell centre, in turn.
+    PaperStarts,
+    /// Alternately beside the cell and from the paper's starts in turn.
+    Mix,
+}
+
+/// The paper's GMM data length: 2000 samples (80.0 s at 25 Hz, III-B).
+pub const PAPER_GMM_SAMPLES: u32 = 2000;
+/// The paper's LSTM training data length: 1470 samples (58.8 s, III-B).
+pub const PAPER_LSTM_TRAIN_SAMPLES: u32 = 1470;
+/// The paper's LSTM validation data length: 630 samples (25.2 s, III-B).
+pub const PAPER_LSTM_VALIDATION_SAMPLES: u32 = 630;
+/// Largest data length a `[demos]` key takes: a million samples are 11 h of demonstrations at
+/// 25 Hz (the paper's are 80 s), so more is a typo.
+pub const MAX_DEMO_SAMPLES: u32 = 1_000_000;
+
+/// The `[demos]` table: the expert demonstrations the models are trained on, as protocol
+/// choices (docs/DESIGN.md, "Demonstrations"). Optional; only with `[models] source = "train"`.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DemosSection {
+    /// Where the expert starts. Optional, default `beside_cell`.
+    #[serde(default)]
+    pub start: DemoStartKind,
+    /// Samples the GMM is fitted on (the first ones, in recording order). Optional, default
+    /// the paper's 2000.
+    #[serde(default = "default_gmm_samples")]
+    pub gmm_samples: u32,
+    /// Samples of the LSTMs' training part. Optional, default the paper's 1470.
+    #[serde(default = "default_lstm_train_samples")]
+    pub lstm_train_samples: u32,
+    /// Samples of the LSTMs' validation part (whole demonstrations held out). Optional, default
+    /// the paper's 630.
+    #[serde(default = "default_lstm_validation_samples")]
+    pub lstm_validation_samples: u32,
+}
+
+fn default_gmm_samples() -> u32 {
+    PAPER_GMM_SAMPLES
+}
+fn default_lstm_train_samples() -> u32 {
+    PAPER_LSTM_TRAIN_SAMPLES
+}
+fn default_lstm_validation_samples() -> u32 {
+    PAPER_LSTM_VALIDATION_SAMPLES
+}
+
+impl Default for DemosSection {
+    fn default() -> Self {
+        Self {
+            start: DemoStartKind::BesideCell,
+            gmm_samples: PAPER_GMM_SAMPLES,
+            lstm_train_samples: PAPER_LSTM_TRAIN_SAMPLES,
+            lstm_validation_samples: PAPER_LSTM_VALIDATION_SAMPLES,
+        }
+    }
+}
+
+impl DemoStartKind {
+    /// Its name in scenario files and reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::BesideCell => "beside_cell",
+            Self::PaperStarts => "paper_starts",
+            Self::Mix => "mix",
+        }
+    }
+}
+
+impl DemosSection {
+    /// The training crate's start rule for it, with start heights read as `reading` says.
+    pub fn starts(&self, reading: StartReading) -> DemoStarts {
+        match self.start {
+            DemoStartKind::BesideCell => DemoStarts::BesideCell,
+            DemoStartKind::PaperStarts => DemoStarts::PaperStarts { reading },
+            DemoStartKind::Mix => DemoStarts::Mix { reading },
+        }
+    }
+
+    /// Samples to record (when the count of demonstrations is not fixed): enough for the GMM and
+    /// for both LSTM parts.
+    pub fn min_samples(&self) -> usize {
+        let lstm = u64::from(self.lstm_train_samples) + u64::from(self.lstm_validation_samples);
+        u64::from(self.gmm_samples).max(lstm) as usize
+    }
+
+    /// The held-out share of the LSTMs' samples.
+    pub fn val_fraction(&self) -> f64 {
+        f64::from(self.lstm_validation_samples)
+            / (f64::from(self.lstm_train_samples) + f64::from(self.lstm_validation_samples))
+    }
 }
 
 fn default_true() -> bool {
@@ -186,8 +302,12 @@ pub enum ModelSource {
     Dir(PathBuf),
     /// Record expert demonstrations and train, once per training seed.
     Train {
-        /// Expert demonstration tasks to record.
-        demonstrations: u32,
+        /// Expert demonstrations to record; `None`: until `demos`' data lengths are reached.
+        demonstrations: Option<u32>,
+        /// The demonstrations' protocol: where the expert starts, the data lengths.
+        demos: DemosSection,
+        /// How start heights are read (the scenario's `tasks.start_reading`).
+        start_reading: StartReading,
         /// Hyperparameter-search trials (0: none).
         search_trials: u32,
         /// One seed per model set (the demonstrations and the training), derived from the
@@ -228,6 +348,10 @@ pub struct ScenarioSpec {
     pub assistance: AssistParams,
     /// The `[models]` table.
     pub models: ModelsSection,
+    /// The `[demos]` table (with `source = "train"`). Optional: the paper's data lengths, the
+    /// expert starting beside the cell.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub demos: Option<DemosSection>,
     /// Whether the report has the sensitivity section: every parameter that acts only under
     /// assistance at the low end, centre and high end of its literature range, one at a time,
     /// over the assisted tasks with the first model set. Optional, default `true`.
@@ -433,12 +557,37 @@ impl Scenario {
         match (m.source, &m.path) {
             (ModelSourceKind::Dir, Some(path)) => ModelSource::Dir(self.resolve(path)),
             (ModelSourceKind::Train, _) => ModelSource::Train {
-                demonstrations: m.demonstrations.unwrap_or(1),
+                demonstrations: m.demonstrations,
+                demos: self.spec.demos.clone().unwrap_or_default(),
+                start_reading: self.spec.tasks.start_reading,
                 search_trials: m.search_trials.unwrap_or(0),
                 seeds,
             },
             // `Dir` without a path is refused by validate(); synthetic is the only other case.
             _ => ModelSource::Synthetic { seeds },
+        }
+    }
+
+    /// The protocol choices a report names (`provenance.protocol`): the start reading, and the
+    /// demonstrations when the models are trained here.
+    pub fn protocol(&self) -> microassist_report::Protocol {
+        let demonstrations = match self.model_source() {
+            ModelSource::Train {
+                demonstrations,
+                demos,
+                ..
+            } => Some(microassist_report::DemoProtocolRecord {
+                start: demos.start.name().to_string(),
+                count: demonstrations,
+                gmm_samples: demos.gmm_samples,
+                lstm_train_samples: demos.lstm_train_samples,
+                lstm_validation_samples: demos.lstm_validation_samples,
+            }),
+            ModelSource::Dir(_) | ModelSource::Synthetic { .. } => None,
+        };
+        microassist_report::Protocol {
+            start_reading: self.spec.tasks.start_reading.name().to_string(),
+            demonstrations,
         }
     }
 
@@ -690,17 +839,40 @@ impl ScenarioSpec {
                         "does not apply to `source = \"dir\"` (one model set)",
                     ));
                 }
+                if self.demos.is_some() {
+                    return Err(bad("demos", "only applies to `source = \"train\"`"));
+                }
             }
             ModelSourceKind::Train => {
-                match m.demonstrations {
-                    None => {
-                        return Err(bad(
-                            "models.demonstrations",
-                            "is missing: `source = \"train\"` needs `demonstrations`",
-                        ));
+                if m.demonstrations == Some(0) {
+                    return Err(bad("models.demonstrations", "is 0, must be ≥ 1"));
+                }
+                if let Some(d) = &self.demos {
+                    for (key, v, least, why) in [
+                        (
+                            "demos.gmm_samples",
+                            d.gmm_samples,
+                            20,
+                            "2 per Gaussian of the paper's 10",
+                        ),
+                        ("demos.lstm_train_samples", d.lstm_train_samples, 1, "1"),
+                        (
+                            "demos.lstm_validation_samples",
+                            d.lstm_validation_samples,
+                            1,
+                            "1",
+                        ),
+                    ] {
+                        if !(least..=MAX_DEMO_SAMPLES).contains(&v) {
+                            return Err(bad(
+                                key,
+                                format!(
+                                    "is {v}, must be at least {least} ({why}) and at most \
+                                     {MAX_DEMO_SAMPLES} (11 h at 25 Hz, taken for a typo)"
+                                ),
+                            ));
+                        }
                     }
-                    Some(0) => return Err(bad("models.demonstrations", "is 0, must be ≥ 1")),
-                    Some(_) => {}
                 }
                 if m.path.is_some() {
                     return Err(bad("models.path", "only applies to `source = \"dir\"`"));
@@ -708,6 +880,7 @@ impl ScenarioSpec {
             }
             ModelSourceKind::Synthetic => {
                 for (key, set) in [
+                    ("demos", self.demos.is_some()),
                     ("models.path", m.path.is_some()),
                     ("models.demonstrations", m.demonstrations.is_some()),
                     ("models.search_trials", m.search_trials.is_some()),

@@ -1,4 +1,5 @@
-//! Expert demonstrations: the embedded expert from the working region beside the cell.
+//! Expert demonstrations: the embedded expert, started beside the cell in the working region (the
+//! default) or from a task's start over the cell centre (`DemoSite`).
 
 use microassist_sim::SimConfig;
 
@@ -9,11 +10,27 @@ use crate::error::invalid;
 use crate::operator::default_operators;
 use crate::spec::{EnvConfig, TaskSpec};
 
+/// Where a demonstration's tip starts (docs/DESIGN.md, "Demonstrations").
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum DemoSite {
+    /// In the working region beside the cell: [`DEMO_START_CLEARANCE_UM`] beyond its outline in
+    /// +x, y at the centre, the height within ±[`WORKING_REGION_UM`] of the cell top's.
+    #[default]
+    BesideCell,
+    /// Like a task's start: x and y at the cell centre, any height (relative to the cell top; the
+    /// episode moves a start inside the cell out along z until the needle is clear, as for
+    /// tasks, docs/DESIGN.md, "Start heights").
+    OverCentre,
+}
+
 /// Options of [`record_expert_demo`].
 #[derive(Clone, Debug, PartialEq)]
 pub struct DemoOptions {
-    /// Start height of the tip relative to the cell top, µm: within the working region ±30 µm.
+    /// Start height of the tip relative to the cell top, µm: within the working region ±30 µm
+    /// beside the cell ([`DemoSite::BesideCell`]), any finite height over the centre.
     pub initial_height_um: f64,
+    /// Where the tip starts in x–y.
+    pub site: DemoSite,
     /// Device the expert uses (the paper's demonstrations: the joystick).
     pub device: DeviceKind,
     /// Time limit, s.
@@ -28,6 +45,7 @@ impl Default for DemoOptions {
     fn default() -> Self {
         Self {
             initial_height_um: 0.0,
+            site: DemoSite::BesideCell,
             device: DeviceKind::Joystick,
             time_limit_s: 120.0,
             sim: SimConfig::default(),
@@ -47,17 +65,24 @@ pub const WORKING_REGION_UM: f64 = 30.0;
 /// scripted strategy keeps while it settles the height (25 µm, `operator::script`).
 pub const DEMO_START_CLEARANCE_UM: f64 = 25.0;
 
-/// Records one expert demonstration: the embedded expert profile starting in the working region
-/// (tip within ±[`WORKING_REGION_UM`] of the cell top's height, beside the cell:
-/// [`DEMO_START_CLEARANCE_UM`] beyond its outline in +x, y at the centre), without assistance,
-/// until the polar body is at 12/6 o'clock.
+/// Records one expert demonstration: the embedded expert profile, without assistance, until the
+/// polar body is at 12/6 o'clock, starting at `opts.site`: beside the cell in the working region
+/// (tip within ±[`WORKING_REGION_UM`] of the cell top's height, [`DEMO_START_CLEARANCE_UM`]
+/// beyond its outline in +x, y at the centre) or over the cell centre at any height.
 pub fn record_expert_demo(seed: u64, opts: &DemoOptions) -> Result<TaskOutcome, EnvError> {
-    if !(opts.initial_height_um.is_finite() && opts.initial_height_um.abs() <= WORKING_REGION_UM) {
+    if !opts.initial_height_um.is_finite() {
+        return Err(invalid(
+            "<demo options>",
+            "initial_height_um",
+            format!("must be finite, got {}", opts.initial_height_um),
+        ));
+    }
+    if opts.site == DemoSite::BesideCell && opts.initial_height_um.abs() > WORKING_REGION_UM {
         return Err(invalid(
             "<demo options>",
             "initial_height_um",
             format!(
-                "must be within ±{WORKING_REGION_UM} µm of the cell top, got {}",
+                "must be within ±{WORKING_REGION_UM} µm of the cell top beside the cell, got {}",
                 opts.initial_height_um
             ),
         ));
@@ -68,7 +93,10 @@ pub fn record_expert_demo(seed: u64, opts: &DemoOptions) -> Result<TaskOutcome, 
         operator: expert,
         device: opts.device,
         initial_height_um: opts.initial_height_um,
-        initial_offset_xy_um: [opts.sim.radius_um() + DEMO_START_CLEARANCE_UM, 0.0],
+        initial_offset_xy_um: match opts.site {
+            DemoSite::BesideCell => [opts.sim.radius_um() + DEMO_START_CLEARANCE_UM, 0.0],
+            DemoSite::OverCentre => [0.0, 0.0],
+        },
         time_limit_s: opts.time_limit_s,
         sim: opts.sim.clone(),
         seed,

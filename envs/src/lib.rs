@@ -90,7 +90,9 @@ pub use attempts::{Attempt, AttemptClass, AttemptThresholds, AttemptTracker};
 pub use batch::{TaskSetup, run_batch, run_batch_unassisted};
 pub use condition::{Condition, ExternalFactory, with_external};
 pub use contract::{BoxSpace, CheckError, Env, Info, ResetOptions, Step, check_env};
-pub use demo::{DEMO_START_CLEARANCE_UM, DemoOptions, WORKING_REGION_UM, record_expert_demo};
+pub use demo::{
+    DEMO_START_CLEARANCE_UM, DemoOptions, DemoSite, WORKING_REGION_UM, record_expert_demo,
+};
 pub use devices::{DeviceKind, HapticConfig, HapticStylus, Joystick, JoystickConfig};
 pub use episode::{AssistAction, Detail, TaskOutcome, run_task};
 pub use error::EnvError;
@@ -103,7 +105,7 @@ pub use reference::{
     FOLLOWER_LAG_S, FOLLOWER_TOP_SPEED_UM_S, Reference, follower_step, run_follower,
 };
 pub use sensors::{CameraTracker, Display, Image, TrackerConfig};
-pub use spec::{EnvConfig, START_HEIGHTS_UM, TaskSpec, protocol_specs};
+pub use spec::{EnvConfig, START_HEIGHTS_UM, StartReading, TaskSpec, protocol_specs};
 
 /// The project's 3-D vector, µm (N for forces), camera frame.
 pub use microassist_core::Vec3;

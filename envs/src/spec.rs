@@ -19,6 +19,41 @@ use crate::sensors::TrackerConfig;
 /// The paper's five start heights relative to the cell top, µm (V-A, Fig. 10(i)).
 pub const START_HEIGHTS_UM: [f64; 5] = [0.0, 150.0, -150.0, 300.0, -300.0];
 
+/// Which z of the cell a start height is read from (docs/DESIGN.md, "Start heights"). x and y
+/// start at the cell centre either way, as the paper says (V-A).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StartReading {
+    /// From the cell top `P_c^top` (the default): the paper's own coordinates are relative to
+    /// the cell top (III-A: "the cell top coordinates of the maximum z coordinates of the cell",
+    /// the models' inputs `P_i(t) − P_c^top(0)`), and read so, every one of its five starts is
+    /// outside the cell.
+    #[default]
+    CellTop,
+    /// From the cell centre: the 0 µm start then lies inside the cell and is moved out along z
+    /// until the needle is clear (docs/DESIGN.md, "Start heights").
+    CellCentre,
+}
+
+impl StartReading {
+    /// Its name in scenario files and reports: `cell_top`, `cell_centre`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::CellTop => "cell_top",
+            Self::CellCentre => "cell_centre",
+        }
+    }
+
+    /// A start height read this way, as the height relative to the cell top the episode takes
+    /// (`TaskSpec::initial_height_um`), for a cell of `cell_diameter_um`.
+    pub fn height_above_top_um(self, height_um: f64, cell_diameter_um: f64) -> f64 {
+        match self {
+            Self::CellTop => height_um,
+            Self::CellCentre => height_um - 0.5 * cell_diameter_um,
+        }
+    }
+}
+
 /// Polar-body start: at least this far from both targets, degrees (docs/DESIGN.md, "Episodes,
 /// attempts, metrics").
 pub const START_MARGIN_DEG: f64 = 30.0;

@@ -326,6 +326,54 @@ fn expert_demo_starts_in_the_working_region_and_follows_the_schema() {
     assert!(bad.is_err());
 }
 
+/// A demonstration over the cell centre starts where a task from that height does (x–y at the
+/// centre, any height: beside the cell's ±30 µm band does not apply), and a start height read
+/// from the cell centre is D/2 lower relative to the top.
+#[test]
+fn a_demo_over_the_centre_starts_like_a_task_and_readings_convert() {
+    use microassist_envs::{DemoSite, StartReading};
+    let over = DemoOptions {
+        initial_height_um: 150.0,
+        site: DemoSite::OverCentre,
+        ..DemoOptions::default()
+    };
+    let demo = record_expert_demo(9, &over).unwrap();
+    let r = microassist_sim::SimConfig::default().radius_um();
+    let first = demo.samples[0].pipette_um;
+    assert!(first.x.abs() < 1e-9 && first.y.abs() < 1e-9, "{first:?}");
+    assert!((first.z - (r + 150.0)).abs() < 1e-9, "{first:?}");
+    let beside_only = DemoOptions {
+        initial_height_um: 150.0,
+        ..DemoOptions::default()
+    };
+    assert!(record_expert_demo(9, &beside_only).is_err());
+    let nan = DemoOptions {
+        initial_height_um: f64::NAN,
+        site: DemoSite::OverCentre,
+        ..DemoOptions::default()
+    };
+    assert!(record_expert_demo(9, &nan).is_err());
+    assert_eq!(
+        StartReading::CellTop.height_above_top_um(-150.0, 130.0),
+        -150.0
+    );
+    assert_eq!(
+        StartReading::CellCentre.height_above_top_um(-150.0, 130.0),
+        -215.0
+    );
+    assert_eq!(
+        StartReading::CellCentre.height_above_top_um(0.0, 130.0),
+        -65.0
+    );
+    assert_eq!(
+        (
+            StartReading::CellTop.name(),
+            StartReading::CellCentre.name()
+        ),
+        ("cell_top", "cell_centre")
+    );
+}
+
 #[test]
 fn same_seed_same_episode_different_seed_different_episode() {
     let a = run_task(

@@ -182,6 +182,53 @@ pub struct Provenance {
     /// `models_sha256`'s).
     #[serde(default)]
     pub model_sets: Vec<ModelSetProvenance>,
+    /// The protocol choices the run made: how start heights were read, where the expert's
+    /// demonstrations started and their data lengths.
+    #[serde(default)]
+    pub protocol: Protocol,
+}
+
+/// `provenance.protocol` in `report.json` (docs/DESIGN.md, "Start heights", "Demonstrations").
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Protocol {
+    /// Which z of the cell the start heights are read from: `cell_top` or `cell_centre` (x and
+    /// y at the cell centre either way); reports written before the key existed read the top.
+    #[serde(default = "default_reading")]
+    pub start_reading: String,
+    /// The demonstrations the models were trained on here; `None`: the models came from a
+    /// directory or were synthetic.
+    #[serde(default)]
+    pub demonstrations: Option<DemoProtocolRecord>,
+}
+
+fn default_reading() -> String {
+    "cell_top".into()
+}
+
+impl Default for Protocol {
+    /// Heights from the cell top, no demonstrations recorded here.
+    fn default() -> Self {
+        Self {
+            start_reading: default_reading(),
+            demonstrations: None,
+        }
+    }
+}
+
+/// The demonstrations' protocol in [`Protocol`].
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct DemoProtocolRecord {
+    /// Where the expert started: `beside_cell`, `paper_starts` or `mix`.
+    pub start: String,
+    /// The fixed number of demonstrations a set recorded; `None`: recorded until the data
+    /// lengths were reached.
+    pub count: Option<u32>,
+    /// Samples the GMM was fitted on (at most).
+    pub gmm_samples: u32,
+    /// The LSTMs' training samples asked for.
+    pub lstm_train_samples: u32,
+    /// The LSTMs' validation samples asked for (whole demonstrations: the split comes closest).
+    pub lstm_validation_samples: u32,
 }
 
 impl Provenance {

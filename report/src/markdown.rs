@@ -54,6 +54,7 @@ pub(crate) fn render(
         data.timing.wall_s,
         data.timing.simulated_s
     );
+    let _ = writeln!(md, "{}\n", protocol_sentence(&p.protocol));
     if p.models_sha256.is_empty() && p.model_sets.is_empty() {
         let _ = writeln!(md, "Models: none recorded.\n");
     } else if p.model_sets.len() > 1 {
@@ -729,4 +730,46 @@ mod tests {
         assert_eq!(significant(0.123_456), "0.1235");
         assert_eq!(significant(0.0), "0");
     }
+}
+
+/// The protocol choices of a run in one sentence (report.md's header).
+pub(super) fn protocol_sentence(p: &crate::Protocol) -> String {
+    let reading = match p.start_reading.as_str() {
+        "cell_centre" => "the cell centre",
+        _ => "the cell top",
+    };
+    let mut out = format!(
+        "Protocol: start heights read from {reading} (`start_reading = \"{}\"`; x and y at \
+         the cell centre)",
+        p.start_reading
+    );
+    match &p.demonstrations {
+        Some(d) => {
+            let start = match d.start.as_str() {
+                "paper_starts" => "from the paper's five starts over the cell centre",
+                "mix" => "alternately beside the cell and from the paper's five starts",
+                _ => "beside the cell, in the working region",
+            };
+            let count = d.count.map_or_else(
+                || {
+                    format!(
+                        "recorded until {} samples",
+                        d.gmm_samples
+                            .max(d.lstm_train_samples + d.lstm_validation_samples)
+                    )
+                },
+                |n| format!("{n} per model set"),
+            );
+            let _ = write!(
+                out,
+                "; the expert's demonstrations (`[demos] start = \"{}\"`) started {start}, \
+                 {count}; the GMM fitted on at most the first {} samples, the LSTMs on {} \
+                 training and {} validation samples (whole demonstrations held out, the split \
+                 closest to that share).",
+                d.start, d.gmm_samples, d.lstm_train_samples, d.lstm_validation_samples
+            );
+        }
+        None => out.push_str("; the models were not trained in this run."),
+    }
+    out
 }

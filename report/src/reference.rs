@@ -11,6 +11,7 @@ use serde::{Deserialize, Serialize};
 use microassist_envs::{Condition, Reference, TaskMetrics};
 
 use super::{BenchData, TaskRecord};
+use crate::interval::{Interval, crossed_bootstrap, rng_for as interval_rng};
 
 /// One run of a reference operator.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -66,6 +67,62 @@ pub struct StartSummary {
     pub collisions_by_phase: BTreeMap<String, u64>,
     /// Collisions summed over the runs.
     pub collisions: u64,
+    /// 95 % intervals of the means of `collision_rate`, `success_rate` and
+    /// `completion_time_s` (keys as named): the crossed bootstrap of `interval` over the
+    /// operators × model sets whose runs started here (the reference operators: one operator,
+    /// so over the model sets), each cell an operator's mean over its runs against one set.
+    /// Absent where fewer than two cells ran.
+    #[serde(default)]
+    pub intervals: BTreeMap<String, Interval>,
+}
+
+/// The metrics a start's intervals are given for, with their `TaskMetrics` reader.
+const INTERVAL_METRICS: [(&str, fn(&TaskMetrics) -> f64); 3] = [
+    ("collision_rate", |m| m.collision_rate),
+    ("success_rate", |m| m.success_rate),
+    ("completion_time_s", |m| m.completion_time_s),
+];
+
+/// One run for a start's intervals: (operator, model set's training seed, metrics).
+type IntervalRun<'a> = (&'a str, Option<u64>, &'a TaskMetrics);
+
+/// The crossed-bootstrap intervals of a start's runs (`StartSummary::intervals`), resampled on
+/// the stream `stream/metric`. The grid is every operator × every training seed the runs name;
+/// an operator without runs against every seed is left out (a random height draw can give an
+/// operator no task from a start).
+fn start_intervals(runs: &[IntervalRun<'_>], stream: &str) -> BTreeMap<String, Interval> {
+    let mut operators: Vec<&str> = runs.iter().map(|r| r.0).collect();
+    operators.sort_unstable();
+    operators.dedup();
+    let mut seeds: Vec<Option<u64>> = runs.iter().map(|r| r.1).collect();
+    seeds.sort_unstable();
+    seeds.dedup();
+    let mut out = BTreeMap::new();
+    for (name, read) in INTERVAL_METRICS {
+        let cells: Vec<Vec<f64>> = operators
+            .iter()
+            .filter_map(|&o| {
+                seeds
+                    .iter()
+                    .map(|&s| {
+                        let v: Vec<f64> = runs
+                            .iter()
+                            .filter(|r| r.0 == o && r.1 == s)
+                            .map(|r| read(r.2))
+                            .collect();
+                        crate::stats::mean(&v)
+                    })
+                    .collect::<Option<Vec<f64>>>()
+            })
+            .collect();
+        if cells.len() * seeds.len() < 2 {
+            continue;
+        }
+        if let Some(i) = crossed_bootstrap(&cells, &mut interval_rng(&format!("{stream}/{name}"))) {
+            out.insert(name.to_string(), i);
+        }
+    }
+    out
 }
 
 impl StartSummary {
@@ -158,10 +215,17 @@ fn heights<'a>(hs: impl Iterator<Item = &'a f64>) -> Vec<f64> {
 pub fn summarise_controller_alone(data: &BenchData) -> Option<ControllerAloneJson> {
     let ca = data.controller_alone.as_ref()?;
     let hs = heights(ca.records.iter().map(|r| &r.initial_height_um));
+    // the scenario's conditions, then any the reference runs added (`c_safe` beside (c))
+    let mut conditions = data.conditions.clone();
+    for r in &ca.records {
+        if !conditions.contains(&r.condition) {
+            conditions.push(r.condition);
+        }
+    }
     let mut results = BTreeMap::new();
     for reference in Reference::ALL {
         let mut by_c = BTreeMap::new();
-        for &c in &data.conditions {
+        for &c in &conditions {
             let mut by_h = BTreeMap::new();
             for &h in &hs {
                 let of: Vec<&ReferenceRecord> = ca
@@ -176,7 +240,16 @@ pub fn summarise_controller_alone(data: &BenchData) -> Option<ControllerAloneJso
                 let cell = if reference == Reference::IdealFollower && !c.needs_models() {
                     None
                 } else {
-                    Some(StartSummary::of(of.iter().map(|r| &r.metrics)))
+                    let mut summary = StartSummary::of(of.iter().map(|r| &r.metrics));
+                    let runs: Vec<IntervalRun<'_>> = of
+                        .iter()
+                        .map(|r| (r.reference.as_str(), r.training_seed, &r.metrics))
+                        .collect();
+                    summary.intervals = start_intervals(
+                        &runs,
+                        &format!("controller_alone/{}/{}/{}", reference.name(), c.name(), h),
+                    );
+                    Some(summary)
                 };
                 by_h.insert(height_key(h), cell);
             }
@@ -203,12 +276,19 @@ pub fn summarise_per_start(data: &BenchData) -> BTreeMap<String, BTreeMap<String
             let by_h = hs
                 .iter()
                 .map(|&h| {
-                    let of = data
+                    let of: Vec<&TaskRecord> = data
                         .tasks
                         .iter()
                         .filter(|t: &&TaskRecord| t.condition == c && t.initial_height_um == h)
-                        .map(|t| &t.metrics);
-                    (height_key(h), StartSummary::of(of))
+                        .collect();
+                    let mut summary = StartSummary::of(of.iter().map(|t| &t.metrics));
+                    let runs: Vec<IntervalRun<'_>> = of
+                        .iter()
+                        .map(|t| (t.operator.as_str(), t.training_seed, &t.metrics))
+                        .collect();
+                    summary.intervals =
+                        start_intervals(&runs, &format!("per_start/{}/{}", c.name(), h));
+                    (height_key(h), summary)
                 })
                 .filter(|(_, s)| s.runs > 0)
                 .collect();
@@ -226,14 +306,28 @@ fn sorted_heights<T>(m: &BTreeMap<String, T>) -> Vec<(&String, &T)> {
     v
 }
 
+/// `value unit [low, high]` of a start's mean and its interval (if it has one), `scale` × the
+/// stored value.
+fn with_interval(s: &StartSummary, key: &str, value: f64, scale: f64, unit: &str) -> String {
+    match s.intervals.get(key) {
+        Some(i) => format!(
+            "{:.1}{unit} [{:.1}, {:.1}]",
+            scale * value,
+            scale * i.low,
+            scale * i.high
+        ),
+        None => format!("{:.1}{unit}", scale * value),
+    }
+}
+
 fn row(md: &mut String, lead: &str, s: &StartSummary, phases: bool) {
     let _ = write!(
         md,
-        "| {lead} | {} | {:.1} % | {:.1} % | {:.1} s | {:.0} % | {:.1} % | {:.1} |",
+        "| {lead} | {} | {} | {} | {} | {:.0} % | {:.1} % | {:.1} |",
         s.runs,
-        100.0 * s.collision_rate,
-        100.0 * s.success_rate,
-        s.completion_time_s,
+        with_interval(s, "collision_rate", s.collision_rate, 100.0, " %"),
+        with_interval(s, "success_rate", s.success_rate, 100.0, " %"),
+        with_interval(s, "completion_time_s", s.completion_time_s, 1.0, " s"),
         100.0 * s.completed_share,
         100.0 * s.crossing_share,
         s.out_of_distribution_ticks
@@ -277,11 +371,16 @@ pub(super) fn render_controller_alone(md: &mut String, json: Option<&ControllerA
          error. Its attempts are the contact episodes. Under (a) there is no P_A(t) to follow: \
          **not applicable** (—); the expert's unassisted runs stand for (a);\n\
          - the **expert** profile with the condition's device and assistance on.\n\n\
+         Wherever the scenario runs the paper's (c), both also run under `c_safe` — beyond the \
+         paper and not its system: (c) with P_A(t) routed around the cell outline plus 10 µm — \
+         so the cell-aware variant's guidance is judged beside the paper's; the novices do not \
+         run it unless the scenario lists it.\n\n\
          Crossing share: the share of assisted ticks on which the straight segment from the tip \
          to P_A(t) crosses the cell outline plus a {} µm margin (the needle's 4 µm rounded end \
          plus 3 σ of the tracker's z noise), judged while the tip is outside that grown outline. \
          OOD ticks: ticks on which the network's inputs lay outside the training range (±4 σ). \
-         Means over the runs; time counts the limit for a task not completed.\n",
+         Means over the runs; time counts the limit for a task not completed; brackets: 95 % \
+         bootstrap intervals over the model sets (each set's mean over its runs).\n",
         j.repetitions,
         if j.repetitions == 1 { "" } else { "s" },
         j.follower_lag_s,
@@ -329,7 +428,9 @@ pub(super) fn render_per_start(
          drawn more often for one operator weighs that operator more). Collisions by phase: \
          counted at the attempt's first contact, by the operator's phase then: initial pause / \
          approach (clearing, probing, going to height, advancing, lowering) / stroke / retract \
-         (lift, return).\n"
+         (lift, return). Brackets: 95 % crossed-bootstrap intervals over operators × model \
+         sets (each cell an operator's mean from that start against one set; an operator with \
+         no task from a start is left out of its grid).\n"
     );
     for c in conditions {
         let Some(by_h) = per_start.get(c.name()) else {

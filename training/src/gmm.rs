@@ -206,6 +206,16 @@ pub fn fit_gmm(demos: &[Demonstration], config: &GmmConfig, seed: u64) -> Result
     fit_gmm_points(x_um.view(), config, seed)
 }
 
+/// The GMM's input from `demos`: [`relative_positions`] of the first `cap` samples in recording
+/// order (all of them when `cap` is `None` or larger; the paper fits on 2000, 80 s).
+pub fn gmm_points(demos: &[Demonstration], cap: Option<usize>) -> Array2<f64> {
+    let x = relative_positions(demos);
+    match cap {
+        Some(n) if n < x.nrows() => x.slice(ndarray::s![..n, ..]).to_owned(),
+        _ => x,
+    }
+}
+
 /// Fits the mixture to `n × 3` points in µm (already relative to `P_c^top(0)`).
 pub fn fit_gmm_points(x_um: ArrayView2<'_, f64>, config: &GmmConfig, seed: u64) -> Result<GmmFit> {
     config.validate()?;

@@ -13,7 +13,7 @@ use serde::{Deserialize, Serialize};
 use crate::dataset::Demonstration;
 use crate::error::{Result, TrainingError};
 use crate::features::{Sequence, constant_velocity_mae, sequence, zero_step_mae};
-use crate::gmm::{GmmConfig, GmmFit, fit_gmm};
+use crate::gmm::{GmmConfig, GmmFit, fit_gmm_points, gmm_points};
 use crate::lstm::{LstmConfig, TrainedLstm, reference_epoch, train_lstm};
 use crate::search::{Trial, search};
 
@@ -36,6 +36,9 @@ pub struct TrainConfig {
     pub val_fraction: f64,
     /// GMM settings.
     pub gmm: GmmConfig,
+    /// Fit the GMM on the first this many samples of the demonstrations, in their order (the
+    /// paper: 2000, 80 s); `None` or more than there are: all of them.
+    pub gmm_samples: Option<usize>,
     /// LSTM settings of both models when `search_trials` is 0 (the paper's 2 × 32), otherwise the
     /// epoch budget and patience of every trial.
     pub lstm: LstmConfig,
@@ -51,6 +54,7 @@ impl Default for TrainConfig {
             seed: 0,
             val_fraction: 0.3,
             gmm: GmmConfig::default(),
+            gmm_samples: None,
             lstm: LstmConfig::default(),
             search_trials: 0,
             measure_reference_epoch: true,
@@ -289,7 +293,11 @@ pub fn train_models(
     };
 
     progress(Event::Stage("gmm"));
-    let gmm = fit_gmm(demos, &config.gmm, config.seed)?;
+    let gmm = fit_gmm_points(
+        gmm_points(demos, config.gmm_samples).view(),
+        &config.gmm,
+        config.seed,
+    )?;
 
     let mut lstm = |name, kind, seed_offset| {
         progress(Event::Stage(name));

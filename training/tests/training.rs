@@ -485,3 +485,18 @@ fn feedback_training_is_seeded_and_its_setting_validated() {
         assert!(e.contains("lstm.feedback"), "{e}");
     }
 }
+
+/// The GMM's data length: the first `cap` samples in recording order (the paper's 2000), all of
+/// them without a cap or with a larger one.
+#[test]
+fn the_gmm_is_fitted_on_the_first_samples_up_to_its_data_length() {
+    use microassist_training::gmm::{gmm_points, relative_positions};
+    let demos = common::fixture_set(3, 40, 2);
+    let all = relative_positions(&demos);
+    assert_eq!(all.nrows(), 120);
+    let capped = gmm_points(&demos, Some(50));
+    assert_eq!(capped.nrows(), 50);
+    assert_eq!(capped, all.slice(ndarray::s![..50, ..]));
+    assert_eq!(gmm_points(&demos, Some(500)), all);
+    assert_eq!(gmm_points(&demos, None), all);
+}

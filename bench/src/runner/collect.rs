@@ -78,6 +78,7 @@ pub fn collect(
             version: env!("CARGO_PKG_VERSION").to_string(),
             models_sha256: Provenance::first_set_hashes(&model_sets),
             model_sets,
+            protocol: scenario.protocol(),
         },
         // Fig. 6 needs the training data (only when the models are trained here); report.md
         // states what is not drawn.

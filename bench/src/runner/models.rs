@@ -15,7 +15,8 @@ use super::{Progress, RunError};
 use microassist_report::{GmmFigure, ModelSetProvenance};
 use rayon::prelude::*;
 
-use crate::scenario::{ModelSource, Scenario, training_seeds};
+use crate::scenario::{DemosSection, ModelSource, Scenario, training_seeds};
+use microassist_envs::StartReading;
 
 /// Models chosen on the command line instead of the scenario's `[models]` source.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -51,14 +52,16 @@ pub struct LoadedModels {
 }
 
 impl LoadedModels {
-    /// Fig. 6 data (the GMM means over its training samples): only for models trained here.
+    /// Fig. 6 data (the GMM means over the samples it was fitted on, the first
+    /// `report.gmm.samples` in recording order): only for models trained here.
     pub fn gmm_figure(&self) -> Option<GmmFigure> {
-        let (demos, _) = self.trained.as_ref()?;
+        let (demos, report) = self.trained.as_ref()?;
         let g = &self.set.gmm;
         Some(GmmFigure {
             samples_um: demos
                 .iter()
                 .flat_map(|d| super::collect::relative_tip(&d.samples))
+                .take(report.gmm.samples)
                 .collect(),
             means_um: g.means_um.clone(),
             standardisation_mean: g.standardisation.mean,
@@ -138,6 +141,8 @@ pub fn load_models(
         }
         ModelSource::Train {
             demonstrations,
+            demos,
+            start_reading,
             search_trials,
             seeds,
         } => {
@@ -151,7 +156,12 @@ pub fn load_models(
             let sets = seeds
                 .par_iter()
                 .map(|&seed| {
-                    let set = train(demonstrations, search_trials, seed);
+                    let protocol = DemoProtocol {
+                        demonstrations,
+                        demos: &demos,
+                        start_reading,
+                    };
+                    let set = train(&protocol, search_trials, seed);
                     progress.advance();
                     set
                 })
@@ -162,11 +172,32 @@ pub fn load_models(
     }
 }
 
-/// Records `demonstrations` expert demonstrations and trains the paper's models on them (the
-/// pipeline of `microassist demo` + `microassist train`), seeded with `seed`.
-pub fn train(demonstrations: u32, search_trials: u32, seed: u64) -> Result<LoadedModels, RunError> {
+/// The demonstrations a model set is trained on: how many (or until the data lengths), where
+/// the expert starts, how start heights are read (docs/DESIGN.md, "Demonstrations").
+#[derive(Clone, Copy, Debug)]
+pub struct DemoProtocol<'a> {
+    /// Exactly this many demonstrations; `None`: until `demos`' data lengths are reached.
+    pub demonstrations: Option<u32>,
+    /// Where the expert starts and the data lengths.
+    pub demos: &'a DemosSection,
+    /// How the paper's start heights are read for a start over the cell centre.
+    pub start_reading: StartReading,
+}
+
+/// Records expert demonstrations as `protocol` says and trains the paper's models on them (the
+/// pipeline of `microassist demo` + `microassist train`), seeded with `seed`: the GMM on the
+/// first `gmm_samples` samples, the LSTMs with whole demonstrations held out for validation, the
+/// share closest to `lstm_validation_samples` of the LSTMs' samples.
+pub fn train(
+    protocol: &DemoProtocol<'_>,
+    search_trials: u32,
+    seed: u64,
+) -> Result<LoadedModels, RunError> {
+    let demos = protocol.demos;
     let opts = RecordOptions {
-        tasks: Some(demonstrations as usize),
+        tasks: protocol.demonstrations.map(|n| n as usize),
+        min_samples: demos.min_samples(),
+        starts: demos.starts(protocol.start_reading),
         seed,
         demo: DemoOptions::default(),
     };
@@ -178,6 +209,8 @@ pub fn train(demonstrations: u32, search_trials: u32, seed: u64) -> Result<Loade
     })?;
     let config = TrainConfig {
         seed,
+        val_fraction: demos.val_fraction(),
+        gmm_samples: Some(demos.gmm_samples as usize),
         search_trials: search_trials as usize,
         measure_reference_epoch: false,
         ..TrainConfig::default()

@@ -5,7 +5,8 @@ use std::path::{Path, PathBuf};
 use std::str::FromStr;
 
 use microassist_envs::{
-    DeviceKind, OperatorProfile, TaskSpec, default_operators, find_operator, load_operators,
+    DeviceKind, OperatorProfile, StartReading, TaskSpec, default_operators, find_operator,
+    load_operators,
 };
 
 use super::RunError;
@@ -109,7 +110,8 @@ pub fn plan(scenario: &Scenario, out: &Path, rrd: Option<&RrdRequest>) -> Result
     for task in &tasks {
         let operator = find_operator(&profiles, &task.operator)
             .map_err(|e| RunError::env(origin.to_string(), e))?;
-        let spec = task_spec(task, operator, task.condition.device());
+        let reading = scenario.spec.tasks.start_reading;
+        let spec = task_spec(task, operator, task.condition.device(), reading);
         spec.validate(origin)
             .map_err(|e| RunError::env(format!("task {} of {origin}", task.index), e))?;
         specs.push(spec);
@@ -144,12 +146,19 @@ pub fn plan(scenario: &Scenario, out: &Path, rrd: Option<&RrdRequest>) -> Result
     })
 }
 
-/// The envs task of a planned task: `operator` on `device` from the task's start, cell and seed.
-pub fn task_spec(task: &PlannedTask, operator: OperatorProfile, device: DeviceKind) -> TaskSpec {
+/// The envs task of a planned task: `operator` on `device` from the task's start (its height
+/// read as `reading` says), cell and seed.
+pub fn task_spec(
+    task: &PlannedTask,
+    operator: OperatorProfile,
+    device: DeviceKind,
+    reading: StartReading,
+) -> TaskSpec {
+    let h = reading.height_above_top_um(task.initial_height_um, task.cell_diameter_um);
     let mut spec = TaskSpec {
         initial_offset_xy_um: task.initial_offset_xy_um,
         time_limit_s: task.time_limit_s,
-        ..TaskSpec::new(operator, device, task.initial_height_um, task.seed)
+        ..TaskSpec::new(operator, device, h, task.seed)
     };
     spec.sim.cell_diameter_um = task.cell_diameter_um;
     spec.sim.model = task.model;

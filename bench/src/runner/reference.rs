@@ -36,12 +36,13 @@ struct RefRun {
 /// condition and for both references (common random numbers).
 fn reference_runs(plan: &Plan, model_sets: usize, with_expert: bool) -> Vec<RefRun> {
     let s = &plan.scenario.spec;
+    let conditions = reference_conditions(&s.conditions);
     let mut out = Vec::new();
     for reference in Reference::ALL {
         if reference == Reference::Expert && !with_expert {
             continue;
         }
-        for &condition in &s.conditions {
+        for &condition in &conditions {
             if reference == Reference::IdealFollower && !condition.needs_models() {
                 continue; // nothing to follow under (a)
             }
@@ -65,6 +66,18 @@ fn reference_runs(plan: &Plan, model_sets: usize, with_expert: bool) -> Vec<RefR
                 }
             }
         }
+    }
+    out
+}
+
+/// The conditions the reference operators run under: the scenario's, and the cell-aware
+/// `c_safe` (beyond the paper) wherever the scenario has the paper's (c) but not `c_safe`, so
+/// that every report shows the route around the cell beside the paper's guidance. The novices'
+/// tasks do not change.
+pub fn reference_conditions(scenario: &[Condition]) -> Vec<Condition> {
+    let mut out = scenario.to_vec();
+    if out.contains(&Condition::C) && !out.contains(&Condition::CSafe) {
+        out.push(Condition::CSafe);
     }
     out
 }
@@ -106,10 +119,14 @@ pub fn run_reference(
                 Reference::IdealFollower => DeviceKind::Haptic,
                 Reference::Expert => run.condition.device(),
             };
+            let h = s
+                .tasks
+                .start_reading
+                .height_above_top_um(run.height_um, s.cell.diameter_mean_um);
             let mut spec = TaskSpec {
                 initial_offset_xy_um: s.tasks.initial_offset_xy_um,
                 time_limit_s: s.tasks.time_limit_s,
-                ..TaskSpec::new(operator.clone(), device, run.height_um, run.seed)
+                ..TaskSpec::new(operator.clone(), device, h, run.seed)
             };
             spec.sim.cell_diameter_um = s.cell.diameter_mean_um;
             spec.sim.model = s.cell.model;

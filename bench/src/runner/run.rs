@@ -224,7 +224,8 @@ pub fn run_figures(
         (plan.traced.first(), find_operator(&plan.profiles, "expert"))
     {
         let task = &plan.tasks[first];
-        let spec = task_spec(task, expert, DeviceKind::Joystick);
+        let reading = plan.scenario.spec.tasks.start_reading;
+        let spec = task_spec(task, expert, DeviceKind::Joystick, reading);
         let record = recording.is_some() && plan.record_expert;
         let detail = if record {
             Detail::Scene

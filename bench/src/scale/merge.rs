@@ -488,6 +488,7 @@ fn merge_bench(
             version: p0.microassist_version.clone(),
             models_sha256: Provenance::first_set_hashes(&p0.models),
             model_sets: p0.models.clone(),
+            protocol: scenario.protocol(),
         },
         figures: Figures {
             trajectories: trajectories.into_iter().map(|t| t.trajectory).collect(),
