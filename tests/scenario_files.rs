@@ -404,7 +404,7 @@ fn demos_and_start_reading_are_protocol_keys_with_the_papers_defaults() {
         &(VALID.to_string() + "\n[demos]\nstart = \"mix\"\n"),
         26,
         "demos",
-        "only applies to `source = \"train\"`",
+        "does not apply to `source = \"synthetic\"`",
     );
     assert_refused(
         &VALID.replace("[tasks]\n", "[tasks]\nstart_reading = \"cell_bottom\"\n"),

@@ -699,39 +699,6 @@ fn significant(v: f64) -> String {
     }
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn paper_values_print_as_in_the_paper() {
-        assert_eq!(fmt_paper(71.5, "s"), "71.5 s");
-        assert_eq!(fmt_paper(27.0, "s"), "27.0 s");
-        assert_eq!(fmt_paper(2.28, "%"), "2.28 %");
-        assert_eq!(fmt_paper(9.91, "%"), "9.91 %");
-        assert_eq!(fmt_paper(0.0, "%"), "0 %");
-        assert_eq!(fmt_paper(55.0, ""), "55.0");
-    }
-
-    #[test]
-    fn orderings_read_ascending_with_ties() {
-        use Condition::*;
-        assert_eq!(ordering(&[(A, 40.5), (B, 50.0), (C, 29.6)]), "c < a < b");
-        assert_eq!(ordering(&[(A, 1.0), (B, 1.0), (C, 0.5)]), "c < a = b");
-    }
-
-    #[test]
-    fn values_print_with_four_significant_digits() {
-        assert_eq!(significant(273.861_278_752_583_1), "273.9");
-        assert_eq!(significant(0.055), "0.055");
-        assert_eq!(significant(0.175), "0.175");
-        assert_eq!(significant(3.5), "3.5");
-        assert_eq!(significant(150.0), "150");
-        assert_eq!(significant(0.123_456), "0.1235");
-        assert_eq!(significant(0.0), "0");
-    }
-}
-
 /// The protocol choices of a run in one sentence (report.md's header).
 pub(super) fn protocol_sentence(p: &crate::Protocol) -> String {
     let reading = match p.start_reading.as_str() {
@@ -772,4 +739,37 @@ pub(super) fn protocol_sentence(p: &crate::Protocol) -> String {
         None => out.push_str("; the models were not trained in this run."),
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn paper_values_print_as_in_the_paper() {
+        assert_eq!(fmt_paper(71.5, "s"), "71.5 s");
+        assert_eq!(fmt_paper(27.0, "s"), "27.0 s");
+        assert_eq!(fmt_paper(2.28, "%"), "2.28 %");
+        assert_eq!(fmt_paper(9.91, "%"), "9.91 %");
+        assert_eq!(fmt_paper(0.0, "%"), "0 %");
+        assert_eq!(fmt_paper(55.0, ""), "55.0");
+    }
+
+    #[test]
+    fn orderings_read_ascending_with_ties() {
+        use Condition::*;
+        assert_eq!(ordering(&[(A, 40.5), (B, 50.0), (C, 29.6)]), "c < a < b");
+        assert_eq!(ordering(&[(A, 1.0), (B, 1.0), (C, 0.5)]), "c < a = b");
+    }
+
+    #[test]
+    fn values_print_with_four_significant_digits() {
+        assert_eq!(significant(273.861_278_752_583_1), "273.9");
+        assert_eq!(significant(0.055), "0.055");
+        assert_eq!(significant(0.175), "0.175");
+        assert_eq!(significant(3.5), "3.5");
+        assert_eq!(significant(150.0), "150");
+        assert_eq!(significant(0.123_456), "0.1235");
+        assert_eq!(significant(0.0), "0");
+    }
 }

@@ -76,8 +76,11 @@ pub struct StartSummary {
     pub intervals: BTreeMap<String, Interval>,
 }
 
+/// Reads one metric of a run.
+type MetricReader = fn(&TaskMetrics) -> f64;
+
 /// The metrics a start's intervals are given for, with their `TaskMetrics` reader.
-const INTERVAL_METRICS: [(&str, fn(&TaskMetrics) -> f64); 3] = [
+const INTERVAL_METRICS: [(&str, MetricReader); 3] = [
     ("collision_rate", |m| m.collision_rate),
     ("success_rate", |m| m.success_rate),
     ("completion_time_s", |m| m.completion_time_s),
