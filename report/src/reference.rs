@@ -11,7 +11,7 @@ use serde::{Deserialize, Serialize};
 use microassist_envs::{Condition, Reference, TaskMetrics};
 
 use super::{BenchData, TaskRecord};
-use crate::interval::{Interval, crossed_bootstrap, rng_for as interval_rng};
+use crate::interval::{Interval, crossed_bootstrap, grand_mean, rng_for as interval_rng};
 
 /// One run of a reference operator.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -67,17 +67,34 @@ pub struct StartSummary {
     pub collisions_by_phase: BTreeMap<String, u64>,
     /// Collisions summed over the runs.
     pub collisions: u64,
-    /// 95 % intervals of the means of `collision_rate`, `success_rate` and
-    /// `completion_time_s` (keys as named): the crossed bootstrap of `interval` over the
-    /// operators × model sets whose runs started here (the reference operators: one operator,
-    /// so over the model sets), each cell an operator's mean over its runs against one set.
-    /// Absent where fewer than two cells ran.
+    /// 95 % intervals of `collision_rate`, `success_rate` and `completion_time_s` (keys as
+    /// named): the crossed bootstrap of `interval` over the operators × model sets whose runs
+    /// started here (the reference operators: one operator, so over the model sets), each cell
+    /// an operator's mean over its runs against one set. Where an interval is given, its
+    /// metric's mean above is the mean over those cells (operator means, as in the paper's
+    /// tables), not over the runs. Absent where fewer than two cells ran.
     #[serde(default)]
     pub intervals: BTreeMap<String, Interval>,
 }
 
 /// Reads one metric of a run.
 type MetricReader = fn(&TaskMetrics) -> f64;
+
+impl StartSummary {
+    /// Sets P_c, P_s and time to their grid means and records their intervals (the grid of
+    /// [`start_intervals`]), so that each mean is the one its interval is about.
+    fn set_intervals(&mut self, by_metric: BTreeMap<String, (f64, Interval)>) {
+        for (name, (mean, interval)) in by_metric {
+            match name.as_str() {
+                "collision_rate" => self.collision_rate = mean,
+                "success_rate" => self.success_rate = mean,
+                "completion_time_s" => self.completion_time_s = mean,
+                _ => continue,
+            }
+            self.intervals.insert(name, interval);
+        }
+    }
+}
 
 /// The metrics a start's intervals are given for, with their `TaskMetrics` reader.
 const INTERVAL_METRICS: [(&str, MetricReader); 3] = [
@@ -93,7 +110,7 @@ type IntervalRun<'a> = (&'a str, Option<u64>, &'a TaskMetrics);
 /// the stream `stream/metric`. The grid is every operator × every training seed the runs name;
 /// an operator without runs against every seed is left out (a random height draw can give an
 /// operator no task from a start).
-fn start_intervals(runs: &[IntervalRun<'_>], stream: &str) -> BTreeMap<String, Interval> {
+fn start_intervals(runs: &[IntervalRun<'_>], stream: &str) -> BTreeMap<String, (f64, Interval)> {
     let mut operators: Vec<&str> = runs.iter().map(|r| r.0).collect();
     operators.sort_unstable();
     operators.dedup();
@@ -121,8 +138,11 @@ fn start_intervals(runs: &[IntervalRun<'_>], stream: &str) -> BTreeMap<String, I
         if cells.len() * seeds.len() < 2 {
             continue;
         }
-        if let Some(i) = crossed_bootstrap(&cells, &mut interval_rng(&format!("{stream}/{name}"))) {
-            out.insert(name.to_string(), i);
+        if let (Some(m), Some(i)) = (
+            grand_mean(&cells),
+            crossed_bootstrap(&cells, &mut interval_rng(&format!("{stream}/{name}"))),
+        ) {
+            out.insert(name.to_string(), (m, i));
         }
     }
     out
@@ -248,10 +268,10 @@ pub fn summarise_controller_alone(data: &BenchData) -> Option<ControllerAloneJso
                         .iter()
                         .map(|r| (r.reference.as_str(), r.training_seed, &r.metrics))
                         .collect();
-                    summary.intervals = start_intervals(
+                    summary.set_intervals(start_intervals(
                         &runs,
                         &format!("controller_alone/{}/{}/{}", reference.name(), c.name(), h),
-                    );
+                    ));
                     Some(summary)
                 };
                 by_h.insert(height_key(h), cell);
@@ -289,8 +309,10 @@ pub fn summarise_per_start(data: &BenchData) -> BTreeMap<String, BTreeMap<String
                         .iter()
                         .map(|t| (t.operator.as_str(), t.training_seed, &t.metrics))
                         .collect();
-                    summary.intervals =
-                        start_intervals(&runs, &format!("per_start/{}/{}", c.name(), h));
+                    summary.set_intervals(start_intervals(
+                        &runs,
+                        &format!("per_start/{}/{}", c.name(), h),
+                    ));
                     (height_key(h), summary)
                 })
                 .filter(|(_, s)| s.runs > 0)
@@ -382,8 +404,9 @@ pub(super) fn render_controller_alone(md: &mut String, json: Option<&ControllerA
          to P_A(t) crosses the cell outline plus a {} µm margin (the needle's 4 µm rounded end \
          plus 3 σ of the tracker's z noise), judged while the tip is outside that grown outline. \
          OOD ticks: ticks on which the network's inputs lay outside the training range (±4 σ). \
-         Means over the runs; time counts the limit for a task not completed; brackets: 95 % \
-         bootstrap intervals over the model sets (each set's mean over its runs).\n",
+         Time counts the limit for a task not completed. P_c, P_s and time: the mean over the \
+         model sets (each set's mean over its runs) with its 95 % bootstrap interval over the \
+         sets in brackets; the other columns are over the runs.\n",
         j.repetitions,
         if j.repetitions == 1 { "" } else { "s" },
         j.follower_lag_s,
@@ -427,13 +450,14 @@ pub(super) fn render_per_start(
     let _ = writeln!(
         md,
         "The paper's five starts (Fig. 10(i)): per condition, the novices' runs from each start \
-         height (tasks × model sets; means over the runs, not over operator means, so a start \
-         drawn more often for one operator weighs that operator more). Collisions by phase: \
-         counted at the attempt's first contact, by the operator's phase then: initial pause / \
-         approach (clearing, probing, going to height, advancing, lowering) / stroke / retract \
-         (lift, return). Brackets: 95 % crossed-bootstrap intervals over operators × model \
-         sets (each cell an operator's mean from that start against one set; an operator with \
-         no task from a start is left out of its grid).\n"
+         height (tasks × model sets). P_c, P_s and time: the mean over operators × model sets \
+         (each cell an operator's mean from that start against one set; the paper's tables \
+         average operator means too) with its 95 % crossed-bootstrap interval in brackets; an \
+         operator with no task from a start (a random draw can give none) is left out of that \
+         start's grid. The other columns are over the runs. Collisions by phase: counted at the \
+         attempt's first contact, by the operator's phase then: initial pause / approach \
+         (clearing, probing, going to height, advancing, lowering) / stroke / retract (lift, \
+         return).\n"
     );
     for c in conditions {
         let Some(by_h) = per_start.get(c.name()) else {
@@ -449,5 +473,69 @@ pub(super) fn render_per_start(
             row(md, h, s, true);
         }
         md.push('\n');
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn metrics(p_c: f64) -> TaskMetrics {
+        TaskMetrics {
+            collision_rate: p_c,
+            success_rate: 1.0 - p_c,
+            completion_time_s: 10.0 + 10.0 * p_c,
+            ..TaskMetrics::default()
+        }
+    }
+
+    /// A start's P_c is the mean over operators × model sets (an operator's runs against one set
+    /// averaged first), its interval is about that mean, and an operator without runs against
+    /// every set is left out of the grid.
+    #[test]
+    fn a_starts_mean_and_interval_are_over_the_operator_by_set_grid() {
+        let (a0, a0b, a1, b0, b1, c0) = (
+            metrics(0.0),
+            metrics(1.0),
+            metrics(0.5),
+            metrics(0.2),
+            metrics(0.4),
+            metrics(0.9),
+        );
+        let runs: Vec<IntervalRun<'_>> = vec![
+            ("A", Some(1), &a0),
+            ("A", Some(1), &a0b),
+            ("A", Some(2), &a1),
+            ("B", Some(1), &b0),
+            ("B", Some(2), &b1),
+            // C ran against set 1 only: out of the grid
+            ("C", Some(1), &c0),
+        ];
+        let mut s = StartSummary::of(runs.iter().map(|r| r.2));
+        assert!(
+            (s.collision_rate - 3.0 / 6.0).abs() < 1e-12,
+            "the run mean first"
+        );
+        s.set_intervals(start_intervals(&runs, "test"));
+        // cells: A = [0.5, 0.5], B = [0.2, 0.4]: grid mean 0.4
+        assert!(
+            (s.collision_rate - 0.4).abs() < 1e-12,
+            "{}",
+            s.collision_rate
+        );
+        assert!((s.success_rate - 0.6).abs() < 1e-12);
+        assert!((s.completion_time_s - 14.0).abs() < 1e-12);
+        let i = s.intervals["collision_rate"];
+        assert!(
+            i.low <= 0.4 && 0.4 <= i.high && i.low >= 0.2 && i.high <= 0.5,
+            "{i:?}"
+        );
+        assert_eq!(s.runs, 6, "the run count stays");
+        // one cell: no interval, the run mean stays
+        let one: Vec<IntervalRun<'_>> = vec![("A", None, &a0), ("A", None, &a1)];
+        let mut t = StartSummary::of(one.iter().map(|r| r.2));
+        t.set_intervals(start_intervals(&one, "test"));
+        assert!(t.intervals.is_empty());
+        assert!((t.collision_rate - 0.25).abs() < 1e-12);
     }
 }
