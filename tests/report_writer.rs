@@ -157,6 +157,7 @@ fn bench(tasks: Vec<TaskRecord>, figures: Figures) -> BenchData {
         figures,
         sensitivity: Vec::new(),
         controller_alone: None,
+        precision: None,
     }
 }
 

@@ -11,6 +11,7 @@
 //! The report itself (tables, statistics, figures) is `microassist-report`; recordings and
 //! datasets are `microassist-io`.
 
+pub mod precision;
 pub mod runner;
 pub mod scale;
 pub mod scenario;

@@ -242,6 +242,11 @@ pub struct ScenarioSpec {
     /// default 1; 1–20.
     #[serde(default = "default_reference_repetitions")]
     pub controller_alone_repetitions: u32,
+    /// The `[precision]` table: half-width targets of the paired differences, with rounds of
+    /// tasks added until they are met or a cap is reached (`crate::precision`). Optional: without
+    /// it the run has `tasks.repetitions` tasks per operator and condition.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub precision: Option<crate::precision::PrecisionSection>,
 }
 
 fn default_reference_repetitions() -> u32 {
@@ -454,13 +459,20 @@ impl Scenario {
     /// The whole plan: for each condition, each operator, each slot, one task (deterministic; see
     /// the module docs for the seeds).
     pub fn tasks(&self) -> Vec<PlannedTask> {
+        self.tasks_in(0..self.tasks_per_operator())
+    }
+
+    /// The tasks of slots `slots` (each operator's tasks number `slots` in every condition), in
+    /// the order of [`Scenario::tasks`], indexed from 0: the rounds of a sequential run
+    /// (`crate::precision`). A slot's task is the same whatever the range it is planned in.
+    pub fn tasks_in(&self, slots: Range<u32>) -> Vec<PlannedTask> {
         let s = &self.spec;
         let t = &s.tasks;
-        let per = self.tasks_per_operator();
-        let mut out = Vec::with_capacity(s.conditions.len() * s.operators.len() * per as usize);
+        let per = slots.len();
+        let mut out = Vec::with_capacity(s.conditions.len() * s.operators.len() * per);
         for &condition in &s.conditions {
             for operator in &s.operators {
-                for slot in 0..per {
+                for slot in slots.clone() {
                     let cond_key = if t.paired_conditions {
                         "*"
                     } else {
@@ -535,6 +547,9 @@ impl ScenarioSpec {
             Ok(()) => {}
         }
         self.validate_models()?;
+        if let Some(p) = &self.precision {
+            p.validate(&self.tasks)?;
+        }
         if !(1..=20).contains(&self.controller_alone_repetitions) {
             return Err(bad(
                 "controller_alone_repetitions",

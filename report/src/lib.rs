@@ -19,6 +19,7 @@ mod figures;
 mod interval;
 mod markdown;
 mod metric;
+pub mod paired;
 pub mod paper;
 mod records;
 mod reference;
@@ -28,6 +29,7 @@ mod summary;
 mod table;
 mod task;
 mod text;
+pub mod variance;
 
 use std::collections::BTreeMap;
 use std::fs::{File, OpenOptions};
@@ -44,6 +46,7 @@ use microassist_envs::Condition;
 pub use figures::{GmmFigure, Rollout, Trajectory};
 pub use interval::{CONFIDENCE, Interval, RESAMPLES};
 pub use metric::{BoxFigure, Metric};
+pub use paired::{PairedJson, PrecisionReport, PrecisionTargets};
 pub use records::training_seeds;
 pub use reference::{
     CONTROLLER_ALONE_METHOD, ControllerAlone, ControllerAloneJson, ReferenceRecord, StartSummary,
@@ -238,6 +241,8 @@ pub struct BenchData {
     pub figures: Figures,
     /// The reference operators' runs ("The controller alone"); `None`: not run.
     pub controller_alone: Option<ControllerAlone>,
+    /// How a sequential run (a scenario's `[precision]`) ended; `None`: a fixed-size run.
+    pub precision: Option<paired::PrecisionReport>,
 }
 
 /// Errors of the report writer.

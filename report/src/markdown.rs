@@ -105,6 +105,9 @@ pub(crate) fn render(
 
     render_summary(&mut md, data, json);
     render_findings(&mut md, data, json);
+    super::paired::render(&mut md, &json.paired);
+    super::paired::render_precision(&mut md, json.precision.as_ref());
+    super::variance::render(&mut md, &json.variance);
     super::reference::render_controller_alone(&mut md, json.controller_alone.as_ref());
 
     for metric in Metric::PAPER {
@@ -266,6 +269,7 @@ fn render_findings(md: &mut String, data: &BenchData, json: &ReportJson) {
         );
     }
     md.push('\n');
+    super::paired::render_claims(md, &json.paired);
 }
 
 /// "40.1 s [35.2, 45.0]": a mean with its interval, in the metric's printed unit.

@@ -191,6 +191,17 @@ pub struct ReportJson {
     pub steel_dwass_per_seed: BTreeMap<u64, PairTests>,
     /// The paper's claims (Sec. V-B) with the verdicts.
     pub claims: Vec<ClaimResult>,
+    /// Paired differences between conditions, with intervals and a paired test
+    /// (`report::paired`).
+    #[serde(default)]
+    pub paired: crate::paired::PairedJson,
+    /// Where the variance comes from: operators, model sets, start heights, tasks
+    /// (`report::variance`).
+    #[serde(default)]
+    pub variance: crate::variance::VarianceJson,
+    /// How a sequential run ended (`null`: a fixed-size run); `unmet` recomputed from `paired`.
+    #[serde(default)]
+    pub precision: Option<crate::paired::PrecisionReport>,
     /// The one-at-a-time sensitivity runs (empty: not run).
     pub sensitivity: Vec<SensitivityPoint>,
     /// The reference operators (ideal follower, expert) per condition and start height
@@ -519,11 +530,19 @@ pub fn summarise(data: &BenchData) -> Result<ReportJson, ReportError> {
         })
         .collect();
     let seeds = training_seeds(&data.tasks);
+    let paired = crate::paired::summarise(data);
     Ok(ReportJson {
         schema_version: REPORT_SCHEMA_VERSION,
         interval_method: interval_method(seeds.len()),
         training_seeds: seeds,
         claims: claims(&conditions, &pooled_tests, &per_seed),
+        precision: data.precision.clone().map(|mut p| {
+            p.unmet = crate::paired::unmet(&paired, &p.targets);
+            p.met = p.unmet.is_empty();
+            p
+        }),
+        paired,
+        variance: crate::variance::summarise(data),
         conditions,
         steel_dwass,
         steel_dwass_statistics,

@@ -87,6 +87,7 @@ pub fn collect(
             lstm_rollout: figures.rollout.as_ref().map(fig8_data),
         },
         controller_alone: None,
+        precision: None,
     })
 }
 

@@ -26,6 +26,7 @@ pub mod plan;
 pub mod reference;
 pub mod run;
 pub mod sensitivity;
+pub mod sequential;
 pub mod write;
 
 use std::path::{Path, PathBuf};
@@ -174,14 +175,22 @@ pub fn run_scenario(
     options: &RunOptions,
     progress: &dyn Progress,
 ) -> Result<RunSummary, RunError> {
-    let plan = plan::plan(scenario, &options.out, options.rrd.as_ref())?;
+    let mut plan = plan::plan(scenario, &options.out, options.rrd.as_ref())?;
     let models = if plan.needs_models() {
         models::load_models(scenario, options.models.as_ref(), progress)?
     } else {
         Vec::new()
     };
     let recording = write::open_recording(scenario, options.rrd.as_ref())?;
-    let tasks = run::run_tasks(&plan, &models, recording.as_ref(), progress)?;
+    // The sensitivity section runs over the first round's tasks (a sequential run's later rounds
+    // would multiply its cost without changing what it compares).
+    let first_plan = plan.clone();
+    let (tasks, precision) =
+        sequential::run_sequential(&mut plan, &models, recording.as_ref(), progress)?;
+    let in_first: Vec<bool> = tasks
+        .iter()
+        .map(|d| d.task < first_plan.tasks.len())
+        .collect();
     let figures = run::run_figures(&plan, models.first(), recording.as_ref(), progress)?;
     let reference = reference::run_reference(&plan, &models, progress)?;
     let mut data = collect::collect(&plan, &models, tasks, figures, start)?;
@@ -194,13 +203,15 @@ pub fn run_scenario(
             .sum::<f64>();
     }
     data.controller_alone = reference;
+    data.precision = precision;
     let unassisted: Vec<_> = data
         .tasks
         .iter()
-        .filter(|t| !t.condition.needs_models())
-        .cloned()
+        .zip(&in_first)
+        .filter(|(t, first)| **first && !t.condition.needs_models())
+        .map(|(t, _)| t.clone())
         .collect();
-    data.sensitivity = sensitivity::run_sensitivity(&plan, &models, &unassisted, progress)?;
+    data.sensitivity = sensitivity::run_sensitivity(&first_plan, &models, &unassisted, progress)?;
     // Each point's own runs (its unassisted records are the main run's, counted already).
     data.timing.episodes += data
         .sensitivity

@@ -496,6 +496,7 @@ fn merge_bench(
         },
         // Reference runs are made by whole runs only; the merged report says so.
         controller_alone: None,
+        precision: None,
     };
     let mut written = write_report(out, &data)?;
     if let Some(dir) = parts

@@ -146,6 +146,14 @@ pub fn run_shard(
             "--rrd is not available with --shard: record tasks in an unsharded run".into(),
         ));
     }
+    if scenario.spec.precision.is_some() {
+        // A sequential run decides its next round from all the tasks so far, which no shard has.
+        return Err(RunError::Refused(format!(
+            "{}: `[precision]` (a sequential run) is not available with --shard: run it \
+             unsharded, or remove the table to shard a fixed-size run",
+            scenario.origin()
+        )));
+    }
     let full = plan::plan(scenario, &options.out, None)?;
     let (sub, mine) = shard_plan(&full, shard);
     let owner = owns_figures(&full, shard);
