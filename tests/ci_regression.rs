@@ -6,6 +6,13 @@
 //! margin fails the test. It prints the three rates, and whether (c) is below (a) and (b), as a
 //! finding (the paper: 17.3 % / 16.3 % / 3.13 %), not a pass condition.
 //!
+//! The gate also compares the **paired** collision-rate differences (c) − (a) and (b) − (a)
+//! (`report.json` `paired`: the same tasks in both conditions) with their recorded values: a
+//! difference above its recorded 95 % interval's upper end fails. The recorded interval is the
+//! margin — the difference's own uncertainty over operators and model sets — so a controller
+//! change that costs the assistance its advantage shows, while one of the size chance gives does
+//! not.
+//!
 //! Updating the baseline is deliberate: run
 //! `UPDATE_CI_BASELINE=1 cargo test --release --test ci_regression`, which rewrites the rates in
 //! the baseline file (keeping its margin), and commit it with the reason in the message.
@@ -26,9 +33,24 @@ struct Baseline {
     margin: f64,
     /// Baseline collision rate per condition.
     collision_rate: BTreeMap<String, f64>,
+    /// Baseline paired collision-rate differences (`"c-a"`, `"b-a"`), with their intervals.
+    #[serde(default)]
+    paired_collision_rate: BTreeMap<String, PairedBaseline>,
     /// What produced the baseline (for the reader; not compared).
     provenance: BaselineProvenance,
 }
+
+/// A recorded paired difference: its mean and 95 % interval, fractions of attempts.
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+struct PairedBaseline {
+    mean: f64,
+    ci95_low: f64,
+    ci95_high: f64,
+}
+
+/// The paired differences the gate compares.
+const GATED_DIFFERENCES: [&str; 2] = ["c-a", "b-a"];
 
 #[derive(Debug, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
@@ -68,9 +90,58 @@ const HEADER: &str = "\
 # with seed 101..106>`), which can exceed the margin. Then re-record the baseline and give the
 # reason and the old and new rates in the commit message.
 #
+# The paired differences (c) - (a) and (b) - (a) of the collision rate (report.json `paired`:
+# the same tasks in both conditions, mean over operators of the mean task difference) fail the
+# gate when they rise above the upper end of their recorded 95 % interval (crossed bootstrap over
+# operators and model sets): the recorded interval is their margin, the difference's own
+# uncertainty, so an assistance that loses its advantage over (a) fails and chance does not.
+#
 # Update deliberately: UPDATE_CI_BASELINE=1 cargo test --release --test ci_regression
 # rewrites the rates below (the margin is kept); commit with the reason in the message.
 ";
+
+/// The paired collision-rate differences of the report, `"c-a"` → (mean, low, high).
+fn paired_differences(report: &serde_json::Value) -> BTreeMap<String, PairedBaseline> {
+    GATED_DIFFERENCES
+        .iter()
+        .filter_map(|d| {
+            let v = &report["paired"]["differences"][*d]["collision_rate"];
+            Some((
+                d.to_string(),
+                PairedBaseline {
+                    mean: v["mean"].as_f64()?,
+                    ci95_low: v["ci95"]["low"].as_f64()?,
+                    ci95_high: v["ci95"]["high"].as_f64()?,
+                },
+            ))
+        })
+        .collect()
+}
+
+/// Every gated difference whose mean rose above its recorded interval, or is missing.
+fn paired_regressions(now: &BTreeMap<String, PairedBaseline>, baseline: &Baseline) -> Vec<String> {
+    let mut failures = Vec::new();
+    for d in GATED_DIFFERENCES {
+        let Some(base) = baseline.paired_collision_rate.get(d) else {
+            failures.push(format!("paired difference {d} has no baseline"));
+            continue;
+        };
+        match now.get(d) {
+            None => failures.push(format!("paired difference {d} is not in the report")),
+            Some(n) if n.mean.is_nan() || n.mean > base.ci95_high => failures.push(format!(
+                "paired collision-rate difference ({}) {:+.2} pp exceeds its baseline {:+.2} pp \
+                 [{:+.2}, {:+.2}] beyond the recorded interval",
+                d.replace('-', ") − ("),
+                100.0 * n.mean,
+                100.0 * base.mean,
+                100.0 * base.ci95_low,
+                100.0 * base.ci95_high
+            )),
+            Some(_) => {}
+        }
+    }
+    failures
+}
 
 fn run_bench(out: &Path) -> serde_json::Value {
     let o = Command::new(env!("CARGO_BIN_EXE_microassist"))
@@ -139,6 +210,7 @@ fn collision_rates_stay_within_the_margin_of_the_committed_baseline() {
         let new = Baseline {
             margin: baseline.margin,
             collision_rate: rates.clone(),
+            paired_collision_rate: paired_differences(&report),
             provenance: BaselineProvenance {
                 scenario_sha256: p["scenario_sha256"].as_str().unwrap_or_default().into(),
                 version: p["version"].as_str().unwrap_or_default().into(),
@@ -163,7 +235,20 @@ fn collision_rates_stay_within_the_margin_of_the_committed_baseline() {
             );
         }
     }
-    let failures = regressions(&rates, &baseline);
+    let paired = paired_differences(&report);
+    for (d, now) in &paired {
+        if let Some(base) = baseline.paired_collision_rate.get(d) {
+            eprintln!(
+                "  paired ({d}) {:+.2} pp vs baseline {:+.2} pp [{:+.2}, {:+.2}]",
+                100.0 * now.mean,
+                100.0 * base.mean,
+                100.0 * base.ci95_low,
+                100.0 * base.ci95_high
+            );
+        }
+    }
+    let mut failures = regressions(&rates, &baseline);
+    failures.extend(paired_regressions(&paired, &baseline));
     assert!(
         failures.is_empty(),
         "collision-rate regression:\n{}",
@@ -250,5 +335,42 @@ fn the_gate_refuses_a_rise_above_the_margin() {
         let mut missing = at_limit.clone();
         missing.remove(c);
         assert_eq!(regressions(&missing, &baseline).len(), 1, "({c}) missing");
+    }
+    // The paired gate: at the recorded upper end passes, just above fails, NaN or missing fails.
+    let at_high: BTreeMap<String, PairedBaseline> = GATED_DIFFERENCES
+        .iter()
+        .map(|d| {
+            let b = baseline
+                .paired_collision_rate
+                .get(*d)
+                .unwrap_or_else(|| panic!("{d} has a paired baseline"))
+                .clone();
+            (
+                d.to_string(),
+                PairedBaseline {
+                    mean: b.ci95_high,
+                    ..b
+                },
+            )
+        })
+        .collect();
+    assert!(paired_regressions(&at_high, &baseline).is_empty());
+    for d in GATED_DIFFERENCES {
+        let b = &baseline.paired_collision_rate[d];
+        assert!(b.ci95_low <= b.mean && b.mean <= b.ci95_high, "{d}: {b:?}");
+        let mut raised = at_high.clone();
+        raised.get_mut(d).unwrap().mean += 1e-6;
+        let f = paired_regressions(&raised, &baseline);
+        assert_eq!(f.len(), 1, "({d}) raised: {f:?}");
+        let mut nan = at_high.clone();
+        nan.get_mut(d).unwrap().mean = f64::NAN;
+        assert_eq!(paired_regressions(&nan, &baseline).len(), 1, "({d}) NaN");
+        let mut missing = at_high.clone();
+        missing.remove(d);
+        assert_eq!(
+            paired_regressions(&missing, &baseline).len(),
+            1,
+            "({d}) missing"
+        );
     }
 }

@@ -61,18 +61,53 @@ fn the_main_job_writes_a_full_report_into_a_fresh_folder_and_overwrites_nothing(
     // scenario records 12)
     let demos = microassist_training::dataset::load_dir(&out.join("demos")).unwrap();
     assert_eq!(demos.len(), 12);
-    // the paper's protocol: six novices × three conditions × five tasks; the (b) and (c) tasks
-    // run once against each of the scenario's five model sets, the (a) tasks once
+    // the paper's protocol: six novices × three conditions × five tasks, then rounds of five more
+    // paired tasks until the precision targets are met or the cap (20) is reached; the (b) and
+    // (c) tasks run once against each of the scenario's five model sets, the (a) tasks once
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    let precision = &report["precision"];
+    let per = precision["tasks_per_operator"].as_u64().unwrap();
+    let rounds = precision["rounds"].as_u64().unwrap();
+    assert_eq!(per, (5 + 5 * (rounds - 1)).min(20), "{precision}");
+    let met = precision["met"].as_bool().unwrap();
+    assert!(
+        met || per == 20,
+        "stops at the target or the cap: {precision}"
+    );
+    assert_eq!(
+        precision["unmet"].as_array().unwrap().is_empty(),
+        met,
+        "{precision}"
+    );
+    let per = per as usize;
     let rows = std::fs::read_to_string(out.join("tasks.csv"))
         .unwrap()
         .lines()
         .count();
-    assert_eq!(rows, 1 + 6 * 5 + 2 * 6 * 5 * 5, "header + one row per run");
-    let report: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    assert_eq!(
+        rows,
+        1 + 6 * per + 2 * 6 * per * 5,
+        "header + one row per run"
+    );
     assert_eq!(report["provenance"]["scenario"], "paper");
+    // the paired differences and the variance split
+    for d in ["b-a", "c-a", "c-b"] {
+        for m in ["collision_rate", "success_rate", "completion_time_s"] {
+            let v = &report["paired"]["differences"][d][m];
+            assert_eq!(v["tasks"], 6 * per, "{d} {m}");
+            assert_eq!(v["model_sets"], 5, "{d} {m}");
+            let (low, high) = (
+                v["ci95"]["low"].as_f64().unwrap(),
+                v["ci95"]["high"].as_f64().unwrap(),
+            );
+            let mean = v["mean"].as_f64().unwrap();
+            assert!(low <= mean && mean <= high, "{d} {m}: {v}");
+            assert!(report["variance"]["differences"][d][m]["components"].is_array());
+        }
+    }
     for c in ["a", "b", "c"] {
-        assert_eq!(report["conditions"][c]["tasks"], 30, "condition {c}");
+        assert_eq!(report["conditions"][c]["tasks"], 6 * per, "condition {c}");
         let rate = report["conditions"][c]["collision_rate"]["mean"]
             .as_f64()
             .unwrap();
@@ -142,6 +177,10 @@ fn per_seed_results_and_intervals(report: &serde_json::Value, md: &str) {
         "## Misses and contact rates",
         "## Sensitivity to the parameters that act only under assistance",
         "(fig_sensitivity.svg)",
+        "## Paired differences between conditions",
+        "### Precision targets",
+        "## Where the variance comes from",
+        "| paper's claim | paired difference [95 % CI] | sign-flip p | holds (paired) |",
     ] {
         assert!(md.contains(section), "report.md lacks {section:?}");
     }

@@ -551,3 +551,104 @@ fn controller_alone_keys_default_on_and_are_validated_with_their_line() {
         "invalid type",
     );
 }
+
+/// The `[precision]` table (a sequential run): absent by default; every key validated with its
+/// line; it needs random heights and paired conditions.
+#[test]
+fn precision_table_is_validated_with_its_line() {
+    let random = VALID.replace(
+        "height_selection = \"each\"",
+        "height_selection = \"random\"",
+    );
+    let table = "\n[precision]\ncollision_rate_pp = 3.0\nsuccess_rate_pp = 3.0\n\
+                 completion_time_s = 2.0\nround_tasks = 5\nmax_tasks = 20\n";
+    let with = format!("{random}{table}");
+    // The table's header is the line after the blank one that follows VALID's last line.
+    let header = random.lines().count() + 2;
+    let s = Scenario::from_toml_str(&with, "t").unwrap();
+    let p = s.spec.precision.as_ref().unwrap();
+    assert_eq!((p.round_tasks, p.max_tasks), (5, 20));
+    assert!(
+        Scenario::from_toml_str(&random, "t")
+            .unwrap()
+            .spec
+            .precision
+            .is_none()
+    );
+    assert_refused(
+        &with.replace("success_rate_pp = 3.0", "success_rate_pp = -1.0"),
+        header + 2,
+        "precision.success_rate_pp",
+        "must be finite and > 0, got -1",
+    );
+    assert_refused(
+        &with.replace("round_tasks = 5", "round_tasks = 0"),
+        header + 4,
+        "precision.round_tasks",
+        "must be ≥ 1",
+    );
+    assert_refused(
+        &with.replace("max_tasks = 20", "max_tasks = 0"),
+        header + 5,
+        "precision.max_tasks",
+        "tasks.repetitions",
+    );
+    assert_refused(
+        &with.replace("max_tasks = 20", "max_tasks = 20\nrounds = 3"),
+        header + 6,
+        "precision.rounds",
+        "unknown field",
+    );
+    assert_refused(
+        &format!("{VALID}{table}"),
+        header,
+        "precision",
+        "height_selection = \"random\"",
+    );
+    assert_refused(
+        &with.replace(
+            "height_selection = \"random\"",
+            "height_selection = \"random\"\npaired_conditions = false",
+        ),
+        header + 1,
+        "precision",
+        "paired_conditions = true",
+    );
+}
+
+/// A sequential run's later rounds are the tasks a longer fixed-size run has in those slots:
+/// `tasks_in(5..10)` of `paper.toml` equals slots 5–9 of the same scenario with 10 repetitions.
+#[test]
+fn rounds_plan_the_slots_a_longer_fixed_run_has() {
+    let s = load("paper.toml");
+    let text = std::fs::read_to_string(scenarios_dir().join("paper.toml")).unwrap();
+    let longer = Scenario::from_toml_str(
+        &text.replace("repetitions = 5", "repetitions = 10"),
+        "longer",
+    )
+    .unwrap();
+    let round = s.tasks_in(5..10);
+    let fixed: Vec<_> = longer.tasks().into_iter().filter(|t| t.slot >= 5).collect();
+    assert_eq!(round.len(), fixed.len());
+    for (r, f) in round.iter().zip(&fixed) {
+        assert_eq!(
+            (
+                &r.operator,
+                r.condition,
+                r.slot,
+                r.seed,
+                r.initial_height_um
+            ),
+            (
+                &f.operator,
+                f.condition,
+                f.slot,
+                f.seed,
+                f.initial_height_um
+            )
+        );
+        assert_eq!(r.cell_diameter_um, f.cell_diameter_um);
+    }
+    // and the first round is the fixed-size plan of five
+    assert_eq!(s.tasks_in(0..5), s.tasks());
+}

@@ -591,7 +591,10 @@ fn sensitivity_panel(
     let top = y1 - 0.04 * (y1 - y0);
     chart.draw_series(
         list.iter()
-            .filter(|p| p.paper_ordering.get(&metric) == Some(&true))
+            .filter(|p| {
+                p.paper_ordering.get(&metric) == Some(&true)
+                    && p.ordering_resolved.get(&metric) == Some(&true)
+            })
             .map(|p| TriangleMarker::new((p.value, top), 5, BLACK.filled())),
     )?;
     chart

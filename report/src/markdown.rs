@@ -618,7 +618,11 @@ fn render_sensitivity(md: &mut String, points: &[SensitivityPoint], has_figure: 
         "One parameter at a time over its literature range, every other at its default, with \
          fixed models. Each value is the condition's mean (over operators, then model sets). ✓ marks \
          a metric whose simulated ordering of (a), (b), (c) is the paper's ({}); ✗ one where it is \
-         not. **bold**: the centre of the range. For the stylus scale (`env.` keys) that is the \
+         not — only where the ordering is resolved (every paired difference between the \
+         conditions at that value, on the same tasks, has a 95 % interval excluding 0); \
+         \"n.r.\": not resolved, no verdict. \"resolved change\": the changes from the centre row \
+         (same tasks, paired; 95 % interval excluding 0), or \"none\". **bold**: the centre of \
+         the range. For the stylus scale (`env.` keys) that is the \
          scenario's value, the one the tables above ran with; for a trait drawn per operator \
          (`haptic.` keys) every operator is pinned at it, while the tables above ran with each \
          operator's own draw. The centre rows of the drawn traits differ only in which one trait \
@@ -648,6 +652,8 @@ fn render_sensitivity(md: &mut String, points: &[SensitivityPoint], has_figure: 
             let _ = write!(header, " {} order |", m.short());
             rule.push_str(":---:|");
         }
+        header.push_str(" resolved change from the centre |");
+        rule.push_str("---|");
         let _ = writeln!(md, "{header}\n{rule}");
         for p in list {
             let value = if p.is_default {
@@ -665,13 +671,33 @@ fn render_sensitivity(md: &mut String, points: &[SensitivityPoint], has_figure: 
                         .map_or("—".into(), |v| fmt_value(v * m.scale(), m.unit()));
                     let _ = write!(row, " {v} |");
                 }
+                let resolved = p.ordering_resolved.get(&m).copied().unwrap_or(false);
                 let mark = match p.paper_ordering.get(&m) {
+                    Some(_) if !resolved => "n.r.",
                     Some(true) => "✓",
                     Some(false) => "✗",
                     None => "—",
                 };
                 let _ = write!(row, " {mark} |");
             }
+            let changes: Vec<String> = p
+                .change_from_centre
+                .iter()
+                .flat_map(|(c, ms)| {
+                    ms.iter().filter(|(_, ch)| ch.resolved).map(move |(m, ch)| {
+                        let unit = if m.unit() == "%" { "pp" } else { m.unit() };
+                        format!("{} ({c}) {:+.1} {unit}", m.short(), ch.mean * m.scale())
+                    })
+                })
+                .collect();
+            let changes = if p.is_default {
+                "centre".to_string()
+            } else if changes.is_empty() {
+                "none".to_string()
+            } else {
+                changes.join(", ")
+            };
+            let _ = write!(row, " {changes} |");
             let _ = writeln!(md, "{row}");
         }
         md.push('\n');
@@ -682,7 +708,8 @@ fn render_sensitivity(md: &mut String, points: &[SensitivityPoint], has_figure: 
             "![Sensitivity of time, P_c and P_s to each parameter]({})\n\n\
              Sensitivity: per parameter (rows) the mean task completion time, P_c and P_s \
              (columns) of each condition against the parameter's value; grey line: the default; \
-             ▲ at the top of a panel: the paper's ordering of (a), (b), (c) holds at that value.\n",
+             ▲ at the top of a panel: the paper's ordering of (a), (b), (c) holds at that value and is \
+             resolved.\n",
             sensitivity::FIGURE_FILE
         );
     }

@@ -3,8 +3,8 @@
 //!
 //! # Which tasks pair
 //!
-//! With `paired_conditions = true` (the scenario default, docs/DESIGN.md "Evaluation", "Common
-//! random numbers") operator O's k-th task has the same episode seed, start height and cell in
+//! With `paired_conditions = true` (the scenario default: common random numbers, docs/DESIGN.md,
+//! "Evaluation") operator O's k-th task has the same episode seed, start height and cell in
 //! every condition, so a task is identified across conditions by its operator, episode seed,
 //! start height and cell diameter (and, should two tasks share all four, by their order among one
 //! model set's runs, as `summary::pooled` counts them). A task found in both conditions pairs;
@@ -154,17 +154,16 @@ pub fn difference_pairs(conditions: &[Condition]) -> Vec<(Condition, Condition)>
 /// A planned task's identity across conditions (module docs, "Which tasks pair").
 type TaskKey = (String, u64, u64, u64, usize);
 
-/// Per planned task of condition `c`: its operator's index, its start height, and its value per
-/// model set (`None`: a condition without models, one run).
-fn by_task(
-    tasks: &[TaskRecord],
+/// Per planned task of `runs`: its operator's index, its start height, and its value per model
+/// set (`None`: a condition without models, one run).
+fn by_task<'a>(
+    runs: impl Iterator<Item = &'a TaskRecord>,
     operators: &[String],
-    c: Condition,
     metric: Metric,
 ) -> BTreeMap<TaskKey, (usize, f64, BTreeMap<Option<u64>, f64>)> {
     let mut out: BTreeMap<TaskKey, (usize, f64, BTreeMap<Option<u64>, f64>)> = BTreeMap::new();
     let mut seen: BTreeMap<(String, u64, u64, u64, Option<u64>), usize> = BTreeMap::new();
-    for t in records::runs(tasks, c, None) {
+    for t in runs {
         let Some(o) = operators.iter().position(|o| o == &t.operator) else {
             continue;
         };
@@ -232,8 +231,27 @@ pub(crate) fn paired_tasks(
     y: Condition,
     metric: Metric,
 ) -> PairedTasks {
-    let mut seeds = records::condition_seeds(tasks, x);
-    seeds.extend(records::condition_seeds(tasks, y));
+    pair_runs(
+        &records::runs(tasks, x, None).collect::<Vec<_>>(),
+        &records::runs(tasks, y, None).collect::<Vec<_>>(),
+        operators,
+        metric,
+    )
+}
+
+/// The tasks of `xs` and `ys` (runs of one condition each, or of one condition under two
+/// settings) that pair, with their differences x − y.
+pub(crate) fn pair_runs(
+    xs: &[&TaskRecord],
+    ys: &[&TaskRecord],
+    operators: &[String],
+    metric: Metric,
+) -> PairedTasks {
+    let mut seeds: Vec<u64> = xs
+        .iter()
+        .chain(ys)
+        .filter_map(|t| t.training_seed)
+        .collect();
     seeds.sort_unstable();
     seeds.dedup();
     let columns: Vec<Option<u64>> = if seeds.is_empty() {
@@ -241,8 +259,8 @@ pub(crate) fn paired_tasks(
     } else {
         seeds.into_iter().map(Some).collect()
     };
-    let of_x = by_task(tasks, operators, x, metric);
-    let of_y = by_task(tasks, operators, y, metric);
+    let of_x = by_task(xs.iter().copied(), operators, metric);
+    let of_y = by_task(ys.iter().copied(), operators, metric);
     let value = |runs: &BTreeMap<Option<u64>, f64>, s: Option<u64>| {
         runs.get(&s).or_else(|| runs.get(&None)).copied()
     };
@@ -515,6 +533,40 @@ pub(crate) fn render_precision(md: &mut String, p: Option<&PrecisionReport>) {
              operators or model sets.\n"
         );
     }
+}
+
+/// A paired change and whether it is resolved: `sensitivity[].change_from_centre`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PairedChange {
+    /// Mean paired difference, stored units.
+    pub mean: f64,
+    /// Its 95 % crossed-bootstrap interval (operators and model sets).
+    pub ci95: Interval,
+    /// The interval excludes 0.
+    pub resolved: bool,
+}
+
+/// The paired change x − y over the tasks `xs` and `ys` share (module docs' interval, no test);
+/// `None` without a paired task. `stream` names the resampling stream.
+pub(crate) fn change(
+    xs: &[&TaskRecord],
+    ys: &[&TaskRecord],
+    operators: &[String],
+    metric: Metric,
+    stream: &str,
+) -> Option<PairedChange> {
+    let p = pair_runs(xs, ys, operators, metric);
+    if p.rows.is_empty() {
+        return None;
+    }
+    let cells = p.cells(operators.len());
+    let mean = interval::grand_mean(&cells)?;
+    let ci95 = interval::crossed_bootstrap(&cells, &mut interval::rng_for(stream))?;
+    Some(PairedChange {
+        mean,
+        ci95,
+        resolved: !ci95.contains(0.0),
+    })
 }
 
 /// The method as `report.json` states it.

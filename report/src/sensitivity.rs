@@ -58,6 +58,16 @@ pub struct SensitivityPoint {
     /// Metric → whether the simulated ordering of (a), (b), (c) is the paper's (absent with fewer
     /// than two of them).
     pub paper_ordering: BTreeMap<Metric, bool>,
+    /// Metric → whether that ordering is resolved: every paired difference between the paper's
+    /// conditions at this point (the same tasks) has a 95 % interval excluding 0. An unresolved
+    /// ordering is not marked ✓ or ✗ in report.md.
+    #[serde(default)]
+    pub ordering_resolved: BTreeMap<Metric, bool>,
+    /// Condition (those that use models; the others' runs are the same at every point) → metric
+    /// → the paired change from the parameter's centre row on the same tasks; empty for the
+    /// centre row itself or without one.
+    #[serde(default)]
+    pub change_from_centre: BTreeMap<String, BTreeMap<Metric, crate::paired::PairedChange>>,
 }
 
 /// The conditions of `tasks`, in report order.
@@ -125,6 +135,11 @@ fn paper_ordering_holds(metric: Metric, means: &[(Condition, f64)]) -> Option<bo
     Some(ordering(&sim) == ordering(&ours))
 }
 
+/// The runs of condition `c` in `tasks`.
+fn of_condition(tasks: &[TaskRecord], c: Condition) -> Vec<&TaskRecord> {
+    tasks.iter().filter(|t| t.condition == c).collect()
+}
+
 /// `report.json`'s points, in the runs' order (checked first by the caller).
 pub(super) fn summarise(runs: &[SensitivityRun]) -> Vec<SensitivityPoint> {
     runs.iter()
@@ -148,6 +163,55 @@ pub(super) fn summarise(runs: &[SensitivityRun]) -> Vec<SensitivityPoint> {
                     paper_ordering.insert(metric, holds);
                 }
             }
+            let stream = format!("sensitivity/{}/{}", r.parameter, r.value);
+            let paper_conds: Vec<Condition> = conds
+                .iter()
+                .copied()
+                .filter(|c| crate::paper::TABLE_I.average(*c).is_some())
+                .collect();
+            let mut ordering_resolved = BTreeMap::new();
+            for metric in Metric::PAPER {
+                if !paper_ordering.contains_key(&metric) {
+                    continue;
+                }
+                let resolved = crate::paired::difference_pairs(&paper_conds)
+                    .into_iter()
+                    .all(|(x, y)| {
+                        crate::paired::change(
+                            &of_condition(&r.tasks, x),
+                            &of_condition(&r.tasks, y),
+                            &operators,
+                            metric,
+                            &format!("{stream}/{x}-{y}/{}", metric.key()),
+                        )
+                        .is_some_and(|c| c.resolved)
+                    });
+                ordering_resolved.insert(metric, resolved);
+            }
+            let mut change_from_centre = BTreeMap::new();
+            let centre = runs
+                .iter()
+                .find(|o| o.parameter == r.parameter && o.is_default);
+            if let (Some(centre), false) = (centre, r.is_default) {
+                for c in conds.iter().filter(|c| c.needs_models()) {
+                    let by_metric: BTreeMap<Metric, crate::paired::PairedChange> = Metric::PAPER
+                        .into_iter()
+                        .filter_map(|m| {
+                            let ch = crate::paired::change(
+                                &of_condition(&r.tasks, *c),
+                                &of_condition(&centre.tasks, *c),
+                                &operators,
+                                m,
+                                &format!("{stream}/centre/{c}/{}", m.key()),
+                            )?;
+                            Some((m, ch))
+                        })
+                        .collect();
+                    if !by_metric.is_empty() {
+                        change_from_centre.insert(c.name().to_string(), by_metric);
+                    }
+                }
+            }
             SensitivityPoint {
                 parameter: r.parameter.clone(),
                 unit: r.unit.clone(),
@@ -157,6 +221,8 @@ pub(super) fn summarise(runs: &[SensitivityRun]) -> Vec<SensitivityPoint> {
                 runs: r.tasks.len(),
                 conditions,
                 paper_ordering,
+                ordering_resolved,
+                change_from_centre,
             }
         })
         .collect()
