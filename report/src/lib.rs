@@ -205,6 +205,10 @@ pub struct ModelSetProvenance {
     pub training_seed: Option<u64>,
     /// Model file name → SHA-256, hex.
     pub models_sha256: BTreeMap<String, String>,
+    /// The set's offline criteria from its training report, when it was trained in this run
+    /// (`report.md`, "Model sets judged offline").
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub offline: Option<variance::OfflineCriteria>,
 }
 
 /// Data for the figures; every part is optional (a figure without data is left out and the report

@@ -108,6 +108,7 @@ pub(crate) fn render(
     super::paired::render(&mut md, &json.paired);
     super::paired::render_precision(&mut md, json.precision.as_ref());
     super::variance::render(&mut md, &json.variance);
+    super::variance::render_model_sets(&mut md, data, json);
     super::reference::render_controller_alone(&mut md, json.controller_alone.as_ref());
 
     for metric in Metric::PAPER {

@@ -373,6 +373,125 @@ pub fn summarise(data: &BenchData) -> VarianceJson {
     }
 }
 
+/// A model set's offline criteria, from its training report (`models*/training-report.json`):
+/// computed on the expert demonstrations, never on bench outcomes.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct OfflineCriteria {
+    /// (c)'s delta LSTM: validation MAE of the next step on the held-out demonstrations, µm
+    /// (mean over x, y, z).
+    pub lstm_val_mae_um: f64,
+    /// (c)'s delta LSTM: per-step MAE of the exported model run by the deploy kernel over each
+    /// held-out demonstration from zero state, µm (training's `deploy_rollout_mae_um`, mean over
+    /// the axes; the inputs are the demonstration's, so it is not a free-running multi-step
+    /// rollout).
+    pub lstm_deploy_mae_um: f64,
+    /// (b)'s absolute LSTM: validation MAE, µm.
+    pub absolute_lstm_val_mae_um: f64,
+    /// (b)'s absolute LSTM: the same deploy-kernel MAE, µm.
+    pub absolute_lstm_deploy_mae_um: f64,
+    /// The GMM's mean log-likelihood per sample (standardised space, nats) on the samples it was
+    /// fitted to (all demonstrations: the GMM has no held-out split).
+    pub gmm_mean_log_likelihood: f64,
+    /// The epoch early stopping kept, (c)'s LSTM.
+    pub lstm_best_epoch: usize,
+    /// The same for (b)'s.
+    pub absolute_lstm_best_epoch: usize,
+}
+
+/// report.md's "Model sets judged offline": each set's offline criteria beside its closed-loop
+/// P_c under (b) and (c), with the spread (min–max) of each column.
+pub(crate) fn render_model_sets(md: &mut String, data: &BenchData, json: &crate::ReportJson) {
+    use std::fmt::Write as _;
+    let sets: Vec<(u64, OfflineCriteria)> = data
+        .provenance
+        .model_sets
+        .iter()
+        .filter_map(|s| Some((s.training_seed?, s.offline?)))
+        .collect();
+    if sets.len() < 2 {
+        return;
+    }
+    let _ = writeln!(md, "## Model sets judged offline\n");
+    let _ = writeln!(
+        md,
+        "Each model set's criteria on the expert demonstrations (its `training-report.json`), \
+         never on bench outcomes, beside its closed-loop P_c: validation MAE of the next step and \
+         the per-step MAE of the exported model in the deploy kernel (\"deploy MAE\"; the \
+         demonstration's inputs, not a free-running rollout) on the held-out demonstrations \
+         (µm), the epoch \
+         early stopping kept, and the GMM's mean log-likelihood per sample (nats, standardised \
+         space; on the samples it was fitted to, as the GMM has no held-out split). The last \
+         row is each column's spread (max − min). Whether the offline criteria predict the \
+         closed-loop spread is what a stable training would have to show; this report only \
+         lays them side by side.\n"
+    );
+    let _ = writeln!(
+        md,
+        "| training seed | (c) LSTM val MAE | (c) deploy MAE | (c) best epoch | (b) LSTM val MAE | \
+         (b) deploy MAE | (b) best epoch | GMM log-lik. | P_c (b) | P_c (c) |\n\
+         |---|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
+    );
+    let pc = |c: &str, seed: u64| {
+        json.conditions
+            .get(c)
+            .and_then(|s| s.metric(Metric::CollisionRate))
+            .and_then(|m| m.per_seed.get(&seed))
+            .map(|s| s.mean)
+    };
+    let mut columns: Vec<Vec<f64>> = vec![Vec::new(); 9];
+    for (seed, o) in &sets {
+        let row = [
+            Some(o.lstm_val_mae_um),
+            Some(o.lstm_deploy_mae_um),
+            Some(o.lstm_best_epoch as f64),
+            Some(o.absolute_lstm_val_mae_um),
+            Some(o.absolute_lstm_deploy_mae_um),
+            Some(o.absolute_lstm_best_epoch as f64),
+            Some(o.gmm_mean_log_likelihood),
+            pc("b", *seed).map(|v| 100.0 * v),
+            pc("c", *seed).map(|v| 100.0 * v),
+        ];
+        let cells: Vec<String> = row
+            .iter()
+            .enumerate()
+            .map(|(i, v)| match v {
+                Some(v) => {
+                    columns[i].push(*v);
+                    fmt_column(i, *v)
+                }
+                None => "—".into(),
+            })
+            .collect();
+        let _ = writeln!(md, "| {seed} | {} |", cells.join(" | "));
+    }
+    let spread: Vec<String> = columns
+        .iter()
+        .enumerate()
+        .map(|(i, c)| {
+            let (lo, hi) = c
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| {
+                    (l.min(*v), h.max(*v))
+                });
+            if c.is_empty() {
+                "—".into()
+            } else {
+                fmt_column(i, hi - lo)
+            }
+        })
+        .collect();
+    let _ = writeln!(md, "| spread | {} |\n", spread.join(" | "));
+}
+
+/// A cell of the model-set table: µm to 3 decimals, epochs whole, log-likelihood to 3, P_c in %.
+fn fmt_column(i: usize, v: f64) -> String {
+    match i {
+        2 | 5 => format!("{v:.0}"),
+        7 | 8 => format!("{v:.1} %"),
+        _ => format!("{v:.3}"),
+    }
+}
+
 /// report.md's "Where the variance comes from" section.
 pub(crate) fn render(md: &mut String, json: &VarianceJson) {
     use std::fmt::Write as _;

@@ -84,9 +84,21 @@ impl LoadedModels {
 
     /// The set's entry in a report's provenance: its training seed and model hashes.
     pub fn provenance(&self) -> Result<ModelSetProvenance, RunError> {
+        let mean = |v: &[f64; 3]| v.iter().sum::<f64>() / 3.0;
         Ok(ModelSetProvenance {
             training_seed: self.training_seed,
             models_sha256: self.value_hashes()?,
+            offline: self.trained.as_ref().map(|(_, r)| {
+                microassist_report::variance::OfflineCriteria {
+                    lstm_val_mae_um: r.lstm.val_mae_mean_um,
+                    lstm_deploy_mae_um: mean(&r.lstm.deploy_rollout_mae_um),
+                    absolute_lstm_val_mae_um: r.absolute_lstm.val_mae_mean_um,
+                    absolute_lstm_deploy_mae_um: mean(&r.absolute_lstm.deploy_rollout_mae_um),
+                    gmm_mean_log_likelihood: r.gmm.mean_log_likelihood,
+                    lstm_best_epoch: r.lstm.best_epoch,
+                    absolute_lstm_best_epoch: r.absolute_lstm.best_epoch,
+                }
+            }),
         })
     }
 }
