@@ -157,7 +157,9 @@ fn paired_conditions_share_episodes_and_unpaired_do_not() {
         .collect();
     assert_eq!(seeds.len(), 30);
 
-    let text = std::fs::read_to_string(scenarios_dir().join("paper.toml")).unwrap();
+    // Without paper.toml's `[precision]` table, which needs paired conditions.
+    let text =
+        without_precision(&std::fs::read_to_string(scenarios_dir().join("paper.toml")).unwrap());
     let unpaired = text.replace(
         "height_selection = \"random\"",
         "height_selection = \"random\"\npaired_conditions = false",
@@ -177,16 +179,25 @@ fn paired_conditions_share_episodes_and_unpaired_do_not() {
     assert!(a.is_disjoint(&b));
 }
 
+/// `text` without its `[precision]` table (a fixed-size scenario).
+fn without_precision(text: &str) -> String {
+    let start = text
+        .find("[precision]")
+        .expect("paper.toml has [precision]");
+    let end = start + text[start..].find("\n[").expect("a table follows") + 1;
+    format!("{}{}", &text[..start], &text[end..])
+}
+
 #[test]
 fn plan_is_deterministic_and_draws_follow_their_distributions() {
-    let text = std::fs::read_to_string(scenarios_dir().join("paper.toml"))
-        .unwrap()
-        .replace("repetitions = 5", "repetitions = 3000")
-        .replace(
-            "operators = [\"A\", \"B\", \"C\", \"D\", \"E\", \"F\"]",
-            "operators = [\"A\"]",
-        )
-        .replace("conditions = [\"a\", \"b\", \"c\"]", "conditions = [\"a\"]");
+    let text =
+        without_precision(&std::fs::read_to_string(scenarios_dir().join("paper.toml")).unwrap())
+            .replace("repetitions = 5", "repetitions = 3000")
+            .replace(
+                "operators = [\"A\", \"B\", \"C\", \"D\", \"E\", \"F\"]",
+                "operators = [\"A\"]",
+            )
+            .replace("conditions = [\"a\", \"b\", \"c\"]", "conditions = [\"a\"]");
     let s = Scenario::from_toml_str(&text, "big").unwrap();
     let tasks = s.tasks();
     assert_eq!(tasks, s.tasks());

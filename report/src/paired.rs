@@ -154,14 +154,18 @@ pub fn difference_pairs(conditions: &[Condition]) -> Vec<(Condition, Condition)>
 /// A planned task's identity across conditions (module docs, "Which tasks pair").
 type TaskKey = (String, u64, u64, u64, usize);
 
+/// A planned task's runs: its operator's index, its start height (µm) and its value per model
+/// set (`None`: a condition without models).
+type TaskRuns = (usize, f64, BTreeMap<Option<u64>, f64>);
+
 /// Per planned task of `runs`: its operator's index, its start height, and its value per model
 /// set (`None`: a condition without models, one run).
 fn by_task<'a>(
     runs: impl Iterator<Item = &'a TaskRecord>,
     operators: &[String],
     metric: Metric,
-) -> BTreeMap<TaskKey, (usize, f64, BTreeMap<Option<u64>, f64>)> {
-    let mut out: BTreeMap<TaskKey, (usize, f64, BTreeMap<Option<u64>, f64>)> = BTreeMap::new();
+) -> BTreeMap<TaskKey, TaskRuns> {
+    let mut out: BTreeMap<TaskKey, TaskRuns> = BTreeMap::new();
     let mut seen: BTreeMap<(String, u64, u64, u64, Option<u64>), usize> = BTreeMap::new();
     for t in runs {
         let Some(o) = operators.iter().position(|o| o == &t.operator) else {
@@ -304,7 +308,7 @@ pub fn sign_flip_test(d: &[f64], rng: &mut impl Rng) -> Option<(f64, f64, bool)>
                 let sum: f64 = d
                     .iter()
                     .enumerate()
-                    .map(|(i, v)| if bits >> i & 1 == 1 { -v } else { *v })
+                    .map(|(i, v)| if (bits >> i) & 1 == 1 { -v } else { *v })
                     .sum();
                 extreme(sum)
             })
@@ -440,7 +444,7 @@ pub fn unmet(json: &PairedJson, targets: &PrecisionTargets) -> Vec<UnmetTarget> 
     for (name, by_metric) in &json.differences {
         for (m, d) in by_metric {
             if let Some(target) = targets.of(*m)
-                && !(d.half_width <= target)
+                && (d.half_width > target || d.half_width.is_nan())
             {
                 out.push(UnmetTarget {
                     difference: name.clone(),
