@@ -19,6 +19,7 @@ mod figures;
 mod interval;
 mod markdown;
 mod metric;
+pub mod paired;
 pub mod paper;
 mod records;
 mod reference;
@@ -28,6 +29,7 @@ mod summary;
 mod table;
 mod task;
 mod text;
+pub mod variance;
 
 use std::collections::BTreeMap;
 use std::fs::{File, OpenOptions};
@@ -44,6 +46,7 @@ use microassist_envs::Condition;
 pub use figures::{GmmFigure, Rollout, Trajectory};
 pub use interval::{CONFIDENCE, Interval, RESAMPLES};
 pub use metric::{BoxFigure, Metric};
+pub use paired::{PairedJson, PrecisionReport, PrecisionTargets};
 pub use records::training_seeds;
 pub use reference::{
     CONTROLLER_ALONE_METHOD, ControllerAlone, ControllerAloneJson, ReferenceRecord, StartSummary,
@@ -249,6 +252,10 @@ pub struct ModelSetProvenance {
     pub training_seed: Option<u64>,
     /// Model file name → SHA-256, hex.
     pub models_sha256: BTreeMap<String, String>,
+    /// The set's offline criteria from its training report, when it was trained in this run
+    /// (`report.md`, "Model sets judged offline").
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub offline: Option<variance::OfflineCriteria>,
 }
 
 /// Data for the figures; every part is optional (a figure without data is left out and the report
@@ -285,6 +292,8 @@ pub struct BenchData {
     pub figures: Figures,
     /// The reference operators' runs ("The controller alone"); `None`: not run.
     pub controller_alone: Option<ControllerAlone>,
+    /// How a sequential run (a scenario's `[precision]`) ended; `None`: a fixed-size run.
+    pub precision: Option<paired::PrecisionReport>,
 }
 
 /// Errors of the report writer.
