@@ -50,9 +50,10 @@ pub fn run_sequential(
                 for t in &round.tasks {
                     let operator = find_operator(&plan.profiles, &t.operator)
                         .map_err(|e| RunError::env(scenario.origin().to_string(), e))?;
+                    let reading = scenario.spec.tasks.start_reading;
                     round
                         .specs
-                        .push(task_spec(t, operator, t.condition.device()));
+                        .push(task_spec(t, operator, t.condition.device(), reading));
                 }
                 round.traced = Vec::new();
                 round.recorded = vec![false; round.tasks.len()];
