@@ -39,10 +39,23 @@ pub fn device(name: &str) -> PyResult<DeviceKind> {
     }
 }
 
-/// Loads a models directory (gmm.json, lstm.json, lstm_absolute.json).
+/// The seed of the untrained models `models="synthetic"` names: one fixed set, so that every
+/// env, vector env and user gets the same plumbing models (0: no reason to prefer another).
+pub const SYNTHETIC_MODELS_SEED: u64 = 0;
+
+/// Loads a models directory (gmm.json, lstm.json, lstm_absolute.json); `"synthetic"`: the
+/// seeded untrained models of [`SYNTHETIC_MODELS_SEED`] (plumbing, never results; a directory
+/// of that name is `./synthetic`).
 pub fn load_models(dir: Option<PathBuf>) -> PyResult<Option<ModelSet>> {
-    dir.map(|d| ModelSet::load(&d).map_err(|e| value_err(format!("models {}: {e}", d.display()))))
-        .transpose()
+    match dir {
+        Some(d) if d.as_os_str() == "synthetic" => {
+            Ok(Some(synthetic_models(SYNTHETIC_MODELS_SEED)))
+        }
+        Some(d) => ModelSet::load(&d)
+            .map(Some)
+            .map_err(|e| value_err(format!("models {}: {e}", d.display()))),
+        None => Ok(None),
+    }
 }
 
 /// The task as `microassist episode` builds it: `operator` from the embedded profiles (or
@@ -148,4 +161,37 @@ pub fn write_synthetic_models(dir: PathBuf, seed: u64) -> PyResult<()> {
 #[pyfunction]
 pub fn operator_names() -> Vec<String> {
     default_operators().into_iter().map(|o| o.name).collect()
+}
+
+/// Records the scripted expert's demonstrations (seed `seed`: the paper's 1470 + 630 samples,
+/// as `microassist demo --seed SEED`) and trains the GMM and both LSTMs on them with the
+/// default config (the paper's 2 × 32, as `microassist train --seed SEED`) into `dir` (created;
+/// gmm.json, lstm.json, lstm_absolute.json, training-report.json). Returns the training's wall
+/// time, s. About 15 s on a 2-core machine; the GIL is released meanwhile.
+#[pyfunction]
+pub fn train_models(py: Python<'_>, dir: PathBuf, seed: u64) -> PyResult<f64> {
+    use microassist_training::pipeline::{TrainConfig, train_models};
+    use microassist_training::record::{RecordOptions, record_expert_set};
+    let (models, report) = py
+        .detach(|| {
+            let opts = RecordOptions {
+                seed,
+                ..RecordOptions::default()
+            };
+            let rec = record_expert_set(&opts, &mut |_, _| {})
+                .map_err(|e| format!("recording expert demonstrations: {e}"))?;
+            let config = TrainConfig {
+                seed,
+                ..TrainConfig::default()
+            };
+            train_models(&rec.demos, &config, &mut |_| {}).map_err(|e| format!("training: {e}"))
+        })
+        .map_err(runtime_err)?;
+    std::fs::create_dir_all(&dir).map_err(|e| value_err(format!("{}: {e}", dir.display())))?;
+    models.save(&dir).map_err(value_err)?;
+    let json = serde_json::to_string_pretty(&report).map_err(runtime_err)?;
+    let path = dir.join("training-report.json");
+    std::fs::write(&path, json + "\n")
+        .map_err(|e| value_err(format!("{}: {e}", path.display())))?;
+    Ok(report.wall_s)
 }

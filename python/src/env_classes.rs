@@ -618,6 +618,76 @@ pub struct OperateArgs {
     pub assistance_params: Option<ParamsArg>,
 }
 
+/// The operator env's task, condition, models and assistance parameters from the Python
+/// arguments (shared with the vector env, which builds one env per seed from them).
+pub struct OperatorParts {
+    /// The task (its seed: `args`' seed).
+    pub spec: TaskSpec,
+    /// The condition whose controller runs on the agent's pipette.
+    pub condition: microassist_envs::Condition,
+    /// The models, if any.
+    pub models: Option<microassist_policies::ModelSet>,
+    /// The assistance parameters.
+    pub params: AssistParams,
+}
+
+impl OperatorParts {
+    /// The operator env of these parts with its seed sequence starting at `seed`.
+    pub fn env(&self, seed: u64) -> PyResult<OperatorEnv> {
+        let mut spec = self.spec.clone();
+        spec.seed = seed;
+        OperatorEnv::new(
+            spec,
+            self.condition,
+            self.models.clone(),
+            self.params.clone(),
+        )
+        .map_err(value_err)
+    }
+}
+
+/// Checks and loads the operator env's arguments ([`OperatorParts`]).
+pub fn operator_parts(args: OperateArgs) -> PyResult<OperatorParts> {
+    let OperateArgs {
+        condition,
+        device,
+        models,
+        operator,
+        operators,
+        initial_height_um,
+        time_limit_s,
+        seed,
+        assistance_file,
+        assistance_params,
+    } = args;
+    let params = assistance(&assistance_file, &assistance_params)?;
+    let c = crate::convert::condition(condition.as_str())?;
+    let dev = match device.as_deref() {
+        Some(d) => crate::convert::device(d)?,
+        None => c.device(),
+    };
+    let spec = task_spec(
+        &operator,
+        operators,
+        dev,
+        initial_height_um,
+        time_limit_s,
+        seed,
+    )?;
+    Ok(OperatorParts {
+        spec,
+        condition: c,
+        models: load_models(models)?,
+        params,
+    })
+}
+
+/// Builds the typed operator env from the Python arguments.
+pub fn build_operator(args: OperateArgs) -> PyResult<OperatorEnv> {
+    let seed = args.seed;
+    operator_parts(args)?.env(seed)
+}
+
 /// The operator env (`microassist/Operate-v0`'s core): the caller operates the device.
 #[pyclass(module = "microassist._native")]
 pub struct OperateEnv {
@@ -634,34 +704,7 @@ impl OperateEnv {
     #[new]
     #[pyo3(signature = (args, record=false, rrd=None))]
     fn new(args: OperateArgs, record: bool, rrd: Option<PathBuf>) -> PyResult<Self> {
-        let OperateArgs {
-            condition,
-            device,
-            models,
-            operator,
-            operators,
-            initial_height_um,
-            time_limit_s,
-            seed,
-            assistance_file,
-            assistance_params,
-        } = args;
-        let params = assistance(&assistance_file, &assistance_params)?;
-        let (condition, device) = (condition.as_str(), device.as_deref());
-        let c = crate::convert::condition(condition)?;
-        let dev = match device {
-            Some(d) => crate::convert::device(d)?,
-            None => c.device(),
-        };
-        let spec = task_spec(
-            &operator,
-            operators,
-            dev,
-            initial_height_um,
-            time_limit_s,
-            seed,
-        )?;
-        let mut env = OperatorEnv::new(spec, c, load_models(models)?, params).map_err(value_err)?;
+        let mut env = build_operator(args)?;
         let rec = start_recording(&mut env, record, rrd, "operate")?;
         Ok(Self {
             env: Mutex::new(env),

@@ -17,8 +17,10 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<env_classes::AssistEnv>()?;
     m.add_class::<env_classes::OperateEnv>()?;
     m.add_class::<vector::VecAssistEnv>()?;
+    m.add_class::<vector::VecOperateEnv>()?;
     m.add_function(wrap_pyfunction!(bench::bench, m)?)?;
     m.add_function(wrap_pyfunction!(convert::write_synthetic_models, m)?)?;
+    m.add_function(wrap_pyfunction!(convert::train_models, m)?)?;
     m.add_function(wrap_pyfunction!(convert::operator_names, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     // Whether this build has the rerun recordings (`render_mode="rerun"`; the `rerun` feature).
@@ -31,6 +33,12 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
         m.add("POSITION_BOUND_UM", POSITION_BOUND_UM)?;
         m.add("HAPTIC_WORKSPACE_MM", device::WORKSPACE_MM)?;
         m.add("DEVICE_CONTINUOUS_FORCE_N", device::CONTINUOUS_FORCE_N)?;
+        // the envs' control rate, Hz (one step per control tick; the simulator's default)
+        m.add(
+            "CONTROL_HZ",
+            microassist_sim::SimConfig::default().control_hz,
+        )?;
+        m.add("SYNTHETIC_MODELS_SEED", convert::SYNTHETIC_MODELS_SEED)?;
     }
     Ok(())
 }

@@ -34,3 +34,12 @@ def cli():
     pytest.fail(
         "no microassist binary: build it with `cargo build --release` or set MICROASSIST_BIN"
     )
+
+
+def pytest_ignore_collect(collection_path, config):
+    """The tools tests (files ``test_*_tools.py``, marked ``tools``) import stable-baselines3
+    and LeRobot at the top; the light venv, which runs ``-m "not tools"``, does not collect
+    them (in the tools venv a missing tool is an import error, never a skip)."""
+    if collection_path.name.endswith("_tools.py") and config.option.markexpr.replace(" ", "") == "nottools":
+        return True
+    return None

@@ -197,7 +197,7 @@ def test_assistance_file_or_values_set_the_envs_parameters(tmp_path, models_dir)
             assistance=assistance,
         )
         assert env.unwrapped._native.f_max_n == 0.3
-        np.testing.assert_array_equal(env.action_space.high, np.full(3, 0.3))
+        np.testing.assert_array_equal(env.action_space.high, np.full(3, 0.3, dtype=np.float32))
         obs, _ = env.reset(seed=2)
         done = False
         while not done:
@@ -205,7 +205,7 @@ def test_assistance_file_or_values_set_the_envs_parameters(tmp_path, models_dir)
             done = term or trunc
     # The vector env and the operator env take it too; the operator feels at most f_max.
     v = microassist.AssistVectorEnv(2, operator="B", action="force", assistance=values)
-    np.testing.assert_array_equal(v.single_action_space.high, np.full(3, 0.3))
+    np.testing.assert_array_equal(v.single_action_space.high, np.full(3, 0.3, dtype=np.float32))
     op = gym.make(
         "microassist/Operate-v0",
         condition="c",
@@ -216,7 +216,8 @@ def test_assistance_file_or_values_set_the_envs_parameters(tmp_path, models_dir)
     obs, _ = op.reset(seed=1)
     for _ in range(30):
         obs, *_ = op.step(np.zeros(3))
-        assert np.linalg.norm(obs["force_n"]) <= 0.3 + 1e-12
+        # float32 observations: 0.3 N rounds to 0.30000001
+        assert np.linalg.norm(obs["force_n"].astype(np.float64)) <= float(np.float32(0.3)) * (1 + 1e-6)
 
 
 def test_a_bad_assistance_names_the_file_line_and_key(tmp_path):

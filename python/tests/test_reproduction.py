@@ -5,6 +5,7 @@ import json
 import subprocess
 
 import gymnasium as gym
+import numpy as np
 import pytest
 
 import microassist  # noqa: F401
@@ -38,16 +39,18 @@ def test_reference_condition_through_the_env_equals_the_cli(
         "microassist/Assist-v0", operator=operator, condition=condition, models=models_dir,
         initial_height_um=height, time_limit_s=limit,
     )
-    obs, _ = env.reset(seed=seed)
+    obs, info = env.reset(seed=seed)
     while True:
-        obs, _, term, trunc, info = env.step(obs["reference_assistance_um"])
+        # the float64 A(t) (the observation's is float32)
+        np.testing.assert_allclose(obs["reference_assistance_um"], info["reference_assistance_um"], rtol=1e-6, atol=1e-3)
+        obs, _, term, trunc, info = env.step(info["reference_assistance_um"])
         if term or trunc:
             break
     assert info["metrics"] == want
     # and a different agent is a different episode
-    obs, _ = env.reset(seed=seed)
+    obs, info = env.reset(seed=seed)
     while True:
-        obs, _, term, trunc, info = env.step(-obs["reference_assistance_um"])
+        obs, _, term, trunc, info = env.step(-info["reference_assistance_um"])
         if term or trunc:
             break
     assert info["metrics"] != want
