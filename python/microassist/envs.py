@@ -248,12 +248,15 @@ class AssistEnv(_Base):
     Observation space: ``Dict`` of float32 ``Box`` (µm, s): ``t_s`` (1,) in [0, limit + 1] s;
     ``cell_top_um``, ``pipette_um``, ``holding_um``, ``nearest_ideal_um``,
     ``reference_assistance_um`` (3,) each within ±5000 µm of the cell's start centre; with a
-    GMM ``ideal_points_um`` (K, 3).
+    GMM ``ideal_points_um`` (K, 3), or (3K,) with ``flatten_ideal_points=True``.
 
     Action space (float32, (3,)): the assistance vector A(t), µm, in ±``action_bound_um``
     (default 3000, the workspace half-width) with ``action="vector"``, or the force on the
     hand, N, in ±f_max with ``action="force"``; with ``normalize_actions=True``
-    ``Box(-1, 1)`` scaled by the env to those bounds (the stable-baselines3 configuration).
+    ``Box(-1, 1)`` scaled by the env to those bounds.
+
+    The stable-baselines3 configuration (``check_env`` passes without warnings; use
+    ``MultiInputPolicy``): ``normalize_actions=True, flatten_ideal_points=True``.
 
     Reward per 40 ms tick: −0.04 (time), −1 per attempt classified a collision, +10 on
     completion. Terminated: the polar body within ±10° of 12 or 6 o'clock. Truncated: after
@@ -264,7 +267,7 @@ class AssistEnv(_Base):
     ``"c_safe"``, or None), ``models`` (a directory, ``"trained"`` or ``"synthetic"``; module
     docs), ``operators`` (a profiles file), ``device`` (``"haptic"`` default, ``"joystick"``),
     ``initial_height_um`` (µm over the cell top), ``time_limit_s``, ``action``,
-    ``normalize_actions``, ``action_bound_um``, ``render_mode`` (``"rgb_array"``,
+    ``normalize_actions``, ``action_bound_um``, ``flatten_ideal_points``, ``render_mode`` (``"rgb_array"``,
     ``"rerun"``), ``rrd`` (the recording's file), ``assistance`` (d1, d2, β, f_max, d3: a file
     or a dict; `assistance_arguments`)."""
 
@@ -283,6 +286,7 @@ class AssistEnv(_Base):
         assistance=None,
         normalize_actions=False,
         action_bound_um=WORKSPACE_HALF_UM,
+        flatten_ideal_points=False,
     ):
         recording = self._render_setup(render_mode, rrd)
         self._native = _native.AssistEnv(
@@ -299,8 +303,9 @@ class AssistEnv(_Base):
             ),
             **recording,
         )
+        self.flatten_ideal_points = bool(flatten_ideal_points)
         self.observation_space = assist_observation_space(
-            self._native.ideal_point_count, self._native.time_limit_s
+            self._native.ideal_point_count, self._native.time_limit_s, self.flatten_ideal_points
         )
         bound = assist_action_bound(action, self._native.f_max_n, action_bound_um)
         self._action_setup(np.full(3, -bound), np.full(3, bound), normalize_actions)
@@ -308,6 +313,8 @@ class AssistEnv(_Base):
     def _exact(self, obs, info):
         # the reference's A(t) in float64: returning it reproduces the condition bit for bit
         info["reference_assistance_um"] = obs["reference_assistance_um"].copy()
+        if self.flatten_ideal_points and "ideal_points_um" in obs:
+            obs["ideal_points_um"] = obs["ideal_points_um"].reshape(-1)
 
     def last_output(self):
         """What the person got at the last step: ``force_n`` (3,) N and the displayed
@@ -372,8 +379,9 @@ def assist_arguments(
     )
 
 
-def assist_observation_space(ideal_points, time_limit_s):
-    """The assistance env's observation space (`AssistEnv`)."""
+def assist_observation_space(ideal_points, time_limit_s, flatten_ideal_points=False):
+    """The assistance env's observation space (`AssistEnv`); ``flatten_ideal_points``:
+    ``ideal_points_um`` of shape (3K,) (x, y, z of each point in turn) instead of (K, 3)."""
     b = POSITION_BOUND_UM
     d = {
         "t_s": spaces.Box(_f32(1, 0.0), _f32(1, time_limit_s + 1.0), dtype=np.float32),
@@ -384,7 +392,8 @@ def assist_observation_space(ideal_points, time_limit_s):
         "reference_assistance_um": _box((3,), b),
     }
     if ideal_points:
-        d["ideal_points_um"] = _box((ideal_points, 3), b)
+        shape = (3 * ideal_points,) if flatten_ideal_points else (ideal_points, 3)
+        d["ideal_points_um"] = _box(shape, b)
     return spaces.Dict(d)
 
 
@@ -447,7 +456,8 @@ class OperateEnv(_Base):
     Action space (float32, (3,)): ``device="joystick"``: deflection per axis in [−1, 1] (rate
     control); ``device="haptic"``: the stylus position the hand holds, mm from its start,
     within ±(workspace/2) per axis (5 µm of pipette per mm); ``normalize_actions=True``:
-    ``Box(-1, 1)`` scaled by the env to those bounds.
+    ``Box(-1, 1)`` scaled by the env to those bounds. The stable-baselines3 configuration
+    (``check_env`` passes without warnings; ``MultiInputPolicy``): ``normalize_actions=True``.
 
     Reward per 40 ms tick: roll progress (rad gained toward 12/6 o'clock), −1 per collision
     attempt, −1 per damage event, −0.04 (time), +10 on completion. Termination and truncation

@@ -61,6 +61,8 @@ class _NativeVector(VectorEnv):
         self.action_space = batch_space(self.single_action_space, self.num_envs)
 
     def _obs32(self, obs):
+        if getattr(self, "_flat", False) and "ideal_points_um" in obs:
+            obs["ideal_points_um"] = obs["ideal_points_um"].reshape(self.num_envs, -1)
         for k, v in obs.items():
             s = self.single_observation_space[k]
             if isinstance(s, spaces.Box):
@@ -116,6 +118,7 @@ class AssistVectorEnv(_NativeVector):
         assistance=None,
         normalize_actions=False,
         action_bound_um=WORKSPACE_HALF_UM,
+        flatten_ideal_points=False,
         max_episode_steps=None,
     ):
         args = assist_arguments(
@@ -130,9 +133,12 @@ class AssistVectorEnv(_NativeVector):
             assistance,
         )
         self._native = _native.VecAssistEnv(int(num_envs), args)
+        self._flat = bool(flatten_ideal_points)
         bound = assist_action_bound(action, self._native.f_max_n, action_bound_um)
         self._spaces(
-            assist_observation_space(self._native.ideal_point_count, self._native.time_limit_s),
+            assist_observation_space(
+                self._native.ideal_point_count, self._native.time_limit_s, self._flat
+            ),
             np.full(3, -bound),
             np.full(3, bound),
             normalize_actions,

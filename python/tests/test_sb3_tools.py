@@ -15,9 +15,9 @@ import microassist
 pytestmark = pytest.mark.tools
 
 SB3_CONFIGS = [
-    ("microassist/Assist-v0", dict(operator="C", models="synthetic", condition="c")),
-    ("microassist/Assist-v0", dict(operator="A")),
-    ("microassist/Assist-v0", dict(operator="B", models="synthetic", action="force")),
+    ("microassist/Assist-v0", dict(operator="C", models="synthetic", condition="c", flatten_ideal_points=True)),
+    ("microassist/Assist-v0", dict(operator="A", flatten_ideal_points=True)),
+    ("microassist/Assist-v0", dict(operator="B", models="synthetic", action="force", flatten_ideal_points=True)),
     ("microassist/Operate-v0", dict(device="haptic")),
     ("microassist/Operate-v0", dict(device="joystick")),
     ("microassist/Operate-v0", dict(device="haptic", condition="c", models="synthetic")),
@@ -69,7 +69,7 @@ def test_registration_has_max_episode_steps_and_a_vector_entry_point(env_id):
 @pytest.mark.parametrize(
     "env_id,native,kwargs",
     [
-        ("microassist/Assist-v0", microassist.AssistVectorEnv, dict(operator="D", models="synthetic")),
+        ("microassist/Assist-v0", microassist.AssistVectorEnv, dict(operator="D", models="synthetic", flatten_ideal_points=True)),
         ("microassist/Operate-v0", microassist.OperateVectorEnv, dict(device="joystick")),
     ],
 )
