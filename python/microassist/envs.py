@@ -71,9 +71,12 @@ import os
 import shutil
 import tempfile
 
+from typing import Any
+
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
+from numpy.typing import ArrayLike
 
 from . import _native
 from .render import top_view
@@ -94,7 +97,7 @@ CONTROL_HZ = float(_native.CONTROL_HZ)
 TIME_LIMIT_S = 120.0
 
 
-def max_episode_steps(time_limit_s=TIME_LIMIT_S):
+def max_episode_steps(time_limit_s: float = TIME_LIMIT_S) -> int:
     """Steps of an episode that runs into the time limit (one per control tick)."""
     return int(math.ceil(float(time_limit_s) * CONTROL_HZ))
 
@@ -123,7 +126,7 @@ def _seed(seed):
     return None if seed is None else int(seed) % (1 << 64)
 
 
-def default_models(seed=0, cache_dir=None):
+def default_models(seed: int = 0, cache_dir: str | os.PathLike[str] | None = None) -> str:
     """The package's default models directory, trained on first use: the scripted expert's
     demonstrations (seed ``seed``; the paper's 1470 + 630 samples) and the GMM and both LSTMs
     trained on them with the paper's 2 × 32 architecture, as ``microassist demo --seed S`` then
@@ -152,7 +155,7 @@ def default_models(seed=0, cache_dir=None):
     return out
 
 
-def models_argument(models):
+def models_argument(models: str | os.PathLike[str] | None) -> str | None:
     """``models=`` as the native side takes it: ``None``, ``"synthetic"``, or a directory
     (``"trained"``: `default_models`, trained on first use)."""
     if models is None:
@@ -187,7 +190,7 @@ class _Base(gym.Env):
                 low.astype(np.float32), high.astype(np.float32), dtype=np.float32
             )
 
-    def physical_action(self, action):
+    def physical_action(self, action: ArrayLike) -> np.ndarray:
         """The action in physical units (µm, N or mm, float64) as the Rust env gets it: the
         normalised action scaled to the bounds with ``normalize_actions=True`` (values outside
         [-1, 1] are clipped), else the action itself."""
@@ -199,7 +202,7 @@ class _Base(gym.Env):
         half = 0.5 * (self._action_high - self._action_low)
         return mid + half * a
 
-    def save_recording(self, path=None):
+    def save_recording(self, path: str | os.PathLike[str] | None = None) -> int | None:
         """Writes the rerun recording (``render_mode="rerun"``) of the episodes that ended into
         ``path`` (must not exist), or into ``rrd``; returns the bytes written, or None."""
         return self._native.save_recording(None if path is None else str(path))
@@ -209,7 +212,7 @@ class _Base(gym.Env):
         self._native.save_recording(None)
         super().close()
 
-    def render(self):
+    def render(self) -> np.ndarray | None:
         """``render_mode="rgb_array"``: the top view of the last tick, uint8 (256, 256, 3)
         (``microassist.render.top_view``); otherwise None (``"rerun"`` logs on its own)."""
         if self.render_mode != "rgb_array":
@@ -217,11 +220,13 @@ class _Base(gym.Env):
         scene = self._native.scene()
         return top_view(scene)
 
-    def metrics(self):
+    def metrics(self) -> dict[str, Any]:
         """The episode's metrics now (the keys of ``microassist episode --json``)."""
         return self._native.metrics()
 
-    def reset(self, *, seed=None, options=None):
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[dict[str, Any], dict[str, Any]]:
         """Starts an episode: ``seed`` names it (polar-body start, sensor noise, tremor;
         None continues the env's seed sequence); ``options``: ``initial_height_um`` (µm over
         the cell top) and ``initial_offset_xy_um`` (2 numbers, µm). Returns ``(obs, info)``."""
@@ -233,7 +238,7 @@ class _Base(gym.Env):
     def _exact(self, obs, info):
         """Keeps what needs float64 precision in ``info`` before the observation is rounded."""
 
-    def step(self, action):
+    def step(self, action: ArrayLike) -> tuple[dict[str, Any], float, bool, bool, dict[str, Any]]:
         """One control tick (40 ms) with ``action`` (see `action_space`). Returns ``(obs,
         reward, terminated, truncated, info)``; ``info["metrics"]`` once the episode ended."""
         obs, r, term, trunc, info = self._native.step(self.physical_action(action))
@@ -316,7 +321,7 @@ class AssistEnv(_Base):
         if self.flatten_ideal_points and "ideal_points_um" in obs:
             obs["ideal_points_um"] = obs["ideal_points_um"].reshape(-1)
 
-    def last_output(self):
+    def last_output(self) -> dict[str, Any] | None:
         """What the person got at the last step: ``force_n`` (3,) N and the displayed
         ``assistance_position_um`` (3,) µm, ``colour`` (0–4); None before the first step."""
         return self._native.last_output()

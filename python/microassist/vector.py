@@ -8,8 +8,11 @@ next-step autoreset. `AssistVectorEnv` is N ``microassist/Assist-v0``, `OperateV
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from gymnasium import spaces
+from numpy.typing import ArrayLike
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
@@ -71,7 +74,9 @@ class _NativeVector(VectorEnv):
                 obs[k] = v
         return obs
 
-    def reset(self, *, seed=None, options=None):
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[dict[str, Any], dict[str, Any]]:
         """Resets every env: env i with ``seed + i`` (one int; None: each continues its own
         sequence). Takes no ``options`` (set them in the constructor). Returns ``(obs,
         infos)``, each observation key with a leading axis of N."""
@@ -83,14 +88,16 @@ class _NativeVector(VectorEnv):
         obs, info = self._native.reset(_seed(seed))
         return self._obs32(obs), info
 
-    def physical_actions(self, actions):
+    def physical_actions(self, actions: ArrayLike) -> np.ndarray:
         """The actions (N, 3) in physical units, float64, as the Rust envs get them."""
         a = np.asarray(actions, dtype=np.float64).reshape(self.num_envs, 3)
         if self.normalize_actions:
             a = self._mid + self._half * np.clip(a, -1.0, 1.0)
         return np.ascontiguousarray(a)
 
-    def step(self, actions):
+    def step(
+        self, actions: ArrayLike
+    ) -> tuple[dict[str, Any], np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
         """Steps every env with its row of ``actions`` (N, 3) (an env that ended at the last
         step is reset instead, reward 0). Returns ``(obs, rewards, terminations, truncations,
         infos)``; ``infos`` has ``attempts``, ``successes``, ``collisions``, ``misses``."""

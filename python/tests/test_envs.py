@@ -1,11 +1,13 @@
 """Gymnasium's own env checker on both envs, seeded reproduction, rendering and the refusals."""
 
+import os
+
 import gymnasium as gym
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
-import microassist  # noqa: F401  (registers the envs)
+import microassist
 
 
 def _check(env):
@@ -227,3 +229,22 @@ def test_a_bad_assistance_names_the_file_line_and_key(tmp_path):
         gym.make("microassist/Assist-v0", assistance=path)
     with pytest.raises(ValueError, match="missing"):
         gym.make("microassist/Assist-v0", assistance={"d1_um": 60.0})
+
+
+def test_default_models_train_once_into_the_cache(tmp_path):
+    d = microassist.default_models(cache_dir=tmp_path)
+    report = os.path.join(d, "training-report.json")
+    assert os.path.isfile(os.path.join(d, "gmm.json")) and os.path.isfile(report)
+    mtime = os.path.getmtime(report)
+    assert microassist.default_models(cache_dir=tmp_path) == d
+    assert os.path.getmtime(report) == mtime  # reused, not trained again
+    env = gym.make("microassist/Assist-v0", models=d, condition="c", time_limit_s=1.0)
+    obs, _ = env.reset(seed=0)
+    assert obs["ideal_points_um"].shape[1] == 3
+
+
+def test_synthetic_models_by_name():
+    env = gym.make("microassist/Assist-v0", models="synthetic", condition="c", time_limit_s=1.0)
+    obs, info = env.reset(seed=0)
+    assert "ideal_points_um" in obs
+    assert info["reference_assistance_um"].dtype == np.float64

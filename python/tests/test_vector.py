@@ -50,3 +50,34 @@ def test_vector_env_refuses_wrong_shapes():
     v.reset(seed=0)
     with pytest.raises(ValueError):
         v.step(np.zeros((3, 3)))
+
+
+def test_native_operate_vector_env_equals_sync_vector_env():
+    n, limit = 3, 1.0
+    native = microassist.OperateVectorEnv(n, device="haptic", time_limit_s=limit, normalize_actions=True)
+    sync = SyncVectorEnv(
+        [
+            lambda: gym.make(
+                "microassist/Operate-v0", device="haptic", time_limit_s=limit, normalize_actions=True
+            ).unwrapped
+            for _ in range(n)
+        ],
+        autoreset_mode=AutoresetMode.NEXT_STEP,
+    )
+    assert native.single_observation_space == sync.single_observation_space
+    assert native.single_action_space == sync.single_action_space
+    o1, _ = native.reset(seed=5)
+    o2, _ = sync.reset(seed=5)
+    for k in o2:
+        np.testing.assert_array_equal(o1[k], o2[k], err_msg=k)
+    rng = np.random.default_rng(2)
+    ends = 0
+    for _ in range(55):
+        a = rng.uniform(-1, 1, size=(n, 3)).astype(np.float32)
+        r1, r2 = native.step(a), sync.step(a)
+        for k in r2[0]:
+            np.testing.assert_array_equal(r1[0][k], r2[0][k], err_msg=k)
+        for i in (1, 2, 3):
+            np.testing.assert_array_equal(r1[i], r2[i])
+        ends += int(np.sum(r1[3]))
+    assert ends == 2 * n
