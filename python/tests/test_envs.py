@@ -1,11 +1,13 @@
 """Gymnasium's own env checker on both envs, seeded reproduction, rendering and the refusals."""
 
+import os
+
 import gymnasium as gym
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
-import microassist  # noqa: F401  (registers the envs)
+import microassist
 
 
 def _check(env):
@@ -197,7 +199,7 @@ def test_assistance_file_or_values_set_the_envs_parameters(tmp_path, models_dir)
             assistance=assistance,
         )
         assert env.unwrapped._native.f_max_n == 0.3
-        np.testing.assert_array_equal(env.action_space.high, np.full(3, 0.3))
+        np.testing.assert_array_equal(env.action_space.high, np.full(3, 0.3, dtype=np.float32))
         obs, _ = env.reset(seed=2)
         done = False
         while not done:
@@ -205,7 +207,7 @@ def test_assistance_file_or_values_set_the_envs_parameters(tmp_path, models_dir)
             done = term or trunc
     # The vector env and the operator env take it too; the operator feels at most f_max.
     v = microassist.AssistVectorEnv(2, operator="B", action="force", assistance=values)
-    np.testing.assert_array_equal(v.single_action_space.high, np.full(3, 0.3))
+    np.testing.assert_array_equal(v.single_action_space.high, np.full(3, 0.3, dtype=np.float32))
     op = gym.make(
         "microassist/Operate-v0",
         condition="c",
@@ -216,7 +218,8 @@ def test_assistance_file_or_values_set_the_envs_parameters(tmp_path, models_dir)
     obs, _ = op.reset(seed=1)
     for _ in range(30):
         obs, *_ = op.step(np.zeros(3))
-        assert np.linalg.norm(obs["force_n"]) <= 0.3 + 1e-12
+        # float32 observations: 0.3 N rounds to 0.30000001
+        assert np.linalg.norm(obs["force_n"].astype(np.float64)) <= float(np.float32(0.3)) * (1 + 1e-6)
 
 
 def test_a_bad_assistance_names_the_file_line_and_key(tmp_path):
@@ -226,3 +229,22 @@ def test_a_bad_assistance_names_the_file_line_and_key(tmp_path):
         gym.make("microassist/Assist-v0", assistance=path)
     with pytest.raises(ValueError, match="missing"):
         gym.make("microassist/Assist-v0", assistance={"d1_um": 60.0})
+
+
+def test_default_models_train_once_into_the_cache(tmp_path):
+    d = microassist.default_models(cache_dir=tmp_path)
+    report = os.path.join(d, "training-report.json")
+    assert os.path.isfile(os.path.join(d, "gmm.json")) and os.path.isfile(report)
+    mtime = os.path.getmtime(report)
+    assert microassist.default_models(cache_dir=tmp_path) == d
+    assert os.path.getmtime(report) == mtime  # reused, not trained again
+    env = gym.make("microassist/Assist-v0", models=d, condition="c", time_limit_s=1.0)
+    obs, _ = env.reset(seed=0)
+    assert obs["ideal_points_um"].shape[1] == 3
+
+
+def test_synthetic_models_by_name():
+    env = gym.make("microassist/Assist-v0", models="synthetic", condition="c", time_limit_s=1.0)
+    obs, info = env.reset(seed=0)
+    assert "ideal_points_um" in obs
+    assert info["reference_assistance_um"].dtype == np.float64
