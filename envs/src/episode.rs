@@ -243,6 +243,7 @@ impl Episode {
             holding_um: p_h,
             phase,
             contact: Some(contact_label(r)),
+            polar_body_angle_rad: Some(self.reading.polar_body_angle_rad),
         });
     }
 

@@ -68,6 +68,7 @@ pub mod agent_envs;
 pub mod assistance;
 pub mod attempts;
 pub mod batch;
+pub mod brightfield;
 pub mod condition;
 pub mod contract;
 pub mod demo;

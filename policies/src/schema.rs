@@ -29,7 +29,7 @@ pub const REQUIRED_COLUMNS: [&str; 10] = [
 ];
 
 /// Optional CSV columns; when present they follow the required ones in this order.
-pub const OPTIONAL_COLUMNS: [&str; 2] = ["phase", "contact"];
+pub const OPTIONAL_COLUMNS: [&str; 3] = ["phase", "contact", "polar_body_angle_rad"];
 
 /// What touched the cell in a sample (the optional `contact` column).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -79,6 +79,11 @@ pub struct DemoSample {
     pub phase: Option<String>,
     /// Contact class in this sample, if the recorder knows it.
     pub contact: Option<ContactLabel>,
+    /// Polar-body angle θ ∈ [0, 2π) as the camera tracker read it (docs/DESIGN.md, "Frames and
+    /// units"), rad, if the recorder knows it. Nothing trains on it; it lets an exporter render
+    /// the microscope frame of the sample.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub polar_body_angle_rad: Option<f64>,
 }
 
 /// Units block of the sidecar; fixed values, checked on load.

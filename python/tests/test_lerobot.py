@@ -1,5 +1,7 @@
 """`microassist export --format lerobot` read by pyarrow with the columns, dtypes, shapes, names
-and units meta/info.json declares, and `microassist import` giving back the same files."""
+and units meta/info.json declares (float32 as LeRobot loads them; the exact float64 samples in
+meta/microassist/samples.parquet), and `microassist import` giving back the same files. LeRobot
+and lerobot-doctor themselves: test_lerobot_tools.py (the tools venv)."""
 
 import json
 import subprocess
@@ -40,7 +42,7 @@ def test_parquet_columns_match_info_json(dataset, demos):
         else:
             assert col.list_size == f["shape"][0] and str(col.value_type) == ARROW_DTYPE[f["dtype"]], name
             assert len(f["names"]) == len(f["units"]) == f["shape"][0]
-    assert info["features"]["observation.state"]["units"] == ["um"] * 9
+    assert info["features"]["observation.state"]["units"] == ["um"] * 6
     assert info["total_frames"] == table.num_rows
     # the state is the demo CSV's columns, row for row
     csvs = sorted(demos.glob("*.csv"))
@@ -49,7 +51,12 @@ def test_parquet_columns_match_info_json(dataset, demos):
     ep = np.array(table.column("episode_index"))
     cols = info["features"]["observation.state"]["names"]
     expect = np.column_stack([first[c] for c in cols])
-    np.testing.assert_array_equal(state[ep == 0], expect)
+    np.testing.assert_array_equal(state[ep == 0], expect.astype(np.float32))
+    # the exact samples keep every CSV column, the holding pipette's included
+    exact = pq.read_table(dataset / "meta" / "microassist" / "samples.parquet")
+    eep = np.array(exact.column("episode_index"))
+    for c in ("t_s", *cols, "holding_x_um", "holding_y_um", "holding_z_um", "polar_body_angle_rad"):
+        np.testing.assert_array_equal(np.array(exact.column(c))[eep == 0], first[c], err_msg=c)
     # timestamps are frame_index / fps (LeRobot's sync check)
     ts = np.array(table.column("timestamp"))
     fi = np.array(table.column("frame_index"))

@@ -26,6 +26,10 @@ pub struct ExportArgs {
     /// Dataset folder to write; must not exist or be empty. Nothing is overwritten.
     #[arg(long)]
     pub out: PathBuf,
+    /// Also render each sample's synthetic brightfield microscope frame (96 × 96, PNG) as the
+    /// image feature `observation.images.microscope` (LeRobot's image policies need one).
+    #[arg(long)]
+    pub images: bool,
 }
 
 /// Arguments of `microassist import`.
@@ -48,11 +52,19 @@ pub fn export(args: ExportArgs) -> anyhow::Result<()> {
     let demos = load_dir(&args.demos)
         .with_context(|| format!("loading demonstrations from {}", args.demos.display()))?;
     let Format::Lerobot = args.format;
-    let s = microassist::lerobot::export(&demos, &args.out)?;
+    let opts = microassist::lerobot::ExportOptions {
+        images: args.images,
+    };
+    let s = microassist::lerobot::export(&demos, &args.out, opts)?;
     eprintln!(
-        "{} episodes, {} frames -> {} (LeRobot {})",
+        "{} episodes, {} frames{} -> {} (LeRobot {})",
         s.episodes,
         s.frames,
+        if s.images {
+            " with microscope frames"
+        } else {
+            ""
+        },
         args.out.display(),
         microassist::lerobot::CODEBASE_VERSION
     );

@@ -74,6 +74,10 @@ pub fn write_demo(dir: &Path, demo: &Demonstration) -> Result<()> {
     let json_path = dir.join(format!("{}.json", demo.name));
     let with_phase = demo.samples.iter().any(|s| s.phase.is_some());
     let with_contact = demo.samples.iter().any(|s| s.contact.is_some());
+    let with_angle = demo
+        .samples
+        .iter()
+        .any(|s| s.polar_body_angle_rad.is_some());
 
     let mut header: Vec<&str> = REQUIRED_COLUMNS.to_vec();
     if with_phase {
@@ -81,6 +85,9 @@ pub fn write_demo(dir: &Path, demo: &Demonstration) -> Result<()> {
     }
     if with_contact {
         header.push(OPTIONAL_COLUMNS[1]);
+    }
+    if with_angle {
+        header.push(OPTIONAL_COLUMNS[2]);
     }
     let file = fs::File::create(&csv_path).map_err(io_err(&csv_path))?;
     let mut w = csv::Writer::from_writer(std::io::BufWriter::new(file));
@@ -101,6 +108,13 @@ pub fn write_demo(dir: &Path, demo: &Demonstration) -> Result<()> {
         }
         if with_contact {
             row.push(s.contact.map(|c| c.as_str().to_owned()).unwrap_or_default());
+        }
+        if with_angle {
+            row.push(
+                s.polar_body_angle_rad
+                    .map(|a| format!("{a}"))
+                    .unwrap_or_default(),
+            );
         }
         w.write_record(&row).map_err(csv_err)?;
     }
@@ -215,7 +229,8 @@ pub fn load_dir(dir: &Path) -> Result<Vec<Demonstration>> {
     paths.iter().map(|p| load_demo(p)).collect()
 }
 
-/// Column slots of the schema: 0..10 the required ones, 10 `phase`, 11 `contact`.
+/// Column slots of the schema: 0..10 the required ones, 10 `phase`, 11 `contact`, 12
+/// `polar_body_angle_rad`.
 const N_SLOTS: usize = REQUIRED_COLUMNS.len() + OPTIONAL_COLUMNS.len();
 
 fn load_samples(path: &Path, rate_hz: f64) -> Result<Vec<DemoSample>> {
@@ -338,6 +353,7 @@ impl Columns {
         let mut values = [0.0f64; REQUIRED_COLUMNS.len()];
         let mut phase = None;
         let mut contact = None;
+        let mut angle = None;
         for (c, field) in record.iter().enumerate() {
             let slot = self.slot_of_col[c];
             let col = c as u64 + 1;
@@ -357,6 +373,26 @@ impl Columns {
                 values[slot] = v;
             } else if slot == REQUIRED_COLUMNS.len() {
                 phase = (!field.is_empty()).then(|| field.to_owned());
+            } else if slot == REQUIRED_COLUMNS.len() + 2 {
+                if !field.is_empty() {
+                    let v: f64 = field.parse().map_err(|_| {
+                        at(
+                            path,
+                            line,
+                            col,
+                            format!("polar_body_angle_rad: not a number: {field:?}"),
+                        )
+                    })?;
+                    if !v.is_finite() {
+                        return Err(at(
+                            path,
+                            line,
+                            col,
+                            format!("polar_body_angle_rad: not finite: {field:?}"),
+                        ));
+                    }
+                    angle = Some(v);
+                }
             } else if !field.is_empty() {
                 contact = Some(ContactLabel::parse(field).ok_or_else(|| {
                     at(
@@ -375,6 +411,7 @@ impl Columns {
             holding_um: Vector3::new(values[7], values[8], values[9]),
             phase,
             contact,
+            polar_body_angle_rad: angle,
         })
     }
 }
@@ -445,6 +482,7 @@ mod tests {
                 } else {
                     ContactLabel::None
                 }),
+                polar_body_angle_rad: None,
             })
             .collect();
         Demonstration {
@@ -471,6 +509,32 @@ mod tests {
         write_demo(d, &demo).unwrap();
         let back = load_dir(d).unwrap();
         assert_eq!(back, vec![demo]);
+    }
+
+    #[test]
+    fn polar_body_angle_round_trips_and_a_bad_one_is_refused_at_its_column() {
+        let tmp = tempfile::tempdir().unwrap();
+        let d = tmp.path();
+        let mut demo = fixture(6);
+        for (k, s) in demo.samples.iter_mut().enumerate() {
+            s.polar_body_angle_rad = (k > 0).then(|| 0.1 + 1e-3 / 3.0 * k as f64);
+        }
+        write_demo(d, &demo).unwrap();
+        let p = d.join("fixture.csv");
+        let text = fs::read_to_string(&p).unwrap();
+        assert!(
+            text.lines()
+                .next()
+                .unwrap()
+                .ends_with(",polar_body_angle_rad")
+        );
+        assert_eq!(load_dir(d).unwrap(), vec![demo]);
+        fs::write(&p, text.replacen(",0.10066666666666667", ",inf", 1)).unwrap();
+        let e = load_demo(&p).unwrap_err().to_string();
+        assert!(
+            e.contains("fixture.csv:4:13:") && e.contains("polar_body_angle_rad: not finite"),
+            "{e}"
+        );
     }
 
     /// Writes the fixture, replaces line `line` (1-based) of the CSV with `text`, loads.

@@ -163,6 +163,7 @@ mod tests {
                     holding_um: Vector3::zeros(),
                     phase: None,
                     contact: None,
+                    polar_body_angle_rad: None,
                 })
                 .collect(),
         }

@@ -51,6 +51,7 @@ pub fn fixture_demo(index: usize, samples: usize, seed: u64) -> Demonstration {
             holding_um: Vector3::new(-120.0, 0.0, 0.0),
             phase: None,
             contact: None,
+            polar_body_angle_rad: None,
         });
     }
     Demonstration {
