@@ -464,6 +464,13 @@ impl OperatorEnv {
     pub fn scene(&self) -> Option<&microassist_sim::TickReport> {
         self.run.as_ref().map(|r| r.episode().report())
     }
+
+    /// The microscope frame of the last tick ([`crate::brightfield::render`]: FRAME_PX² grey
+    /// levels, row 0 at +y), or `None` before the first reset. Allocates: not for the control
+    /// path.
+    pub fn microscope_frame(&self) -> Option<Vec<u8>> {
+        self.run.as_ref().map(|r| r.episode().microscope_frame())
+    }
 }
 
 impl OperatorRun {
@@ -694,7 +701,10 @@ mod tests {
             )
             .unwrap();
             assert!(matches!(env.step(&Vec3::zeros()), Err(EnvError::NotReset)));
+            assert!(env.microscope_frame().is_none());
             let (o0, _) = env.reset(Some(3), None).unwrap();
+            let frame0 = env.microscope_frame().unwrap();
+            assert_eq!(frame0.len(), crate::brightfield::FRAME_PX.pow(2));
             let cmd = match env.device() {
                 DeviceKind::Joystick => Vec3::new(0.0, 0.0, -1.0),
                 DeviceKind::Haptic => Vec3::new(0.0, 0.0, -20.0),
@@ -714,6 +724,11 @@ mod tests {
                 "{c}: the tip went down"
             );
             assert_eq!(last.colour == 0, c == Condition::A);
+            assert_ne!(
+                env.microscope_frame().unwrap(),
+                frame0,
+                "the tip moved in the frame"
+            );
             assert!(matches!(env.step(&cmd), Err(EnvError::EpisodeOver)));
             let (again, _) = env.reset(Some(3), None).unwrap();
             assert_eq!(again, o0, "same seed, same start");

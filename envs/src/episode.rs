@@ -400,6 +400,20 @@ impl Episode {
     }
 
     /// The world's report of the last tick (ground truth; for rewards and rendering).
+    /// The microscope frame of this tick (envs' [`crate::brightfield`]): the true scene under
+    /// this episode's focal plane, as the person at the microscope sees it.
+    pub(crate) fn microscope_frame(&self) -> Vec<u8> {
+        let r = self.world.report();
+        let scene = crate::brightfield::Scene {
+            cell_centre_um: r.cell_centre_um,
+            cell_radius_um: self.spec.sim.radius_um(),
+            polar_body_angle_rad: r.polar_body_angle_rad,
+            tip_um: r.tip_um,
+            holding_um: r.holding_um,
+        };
+        crate::brightfield::render(&scene, &self.microscope)
+    }
+
     pub(crate) fn report(&self) -> &TickReport {
         self.world.report()
     }

@@ -995,8 +995,17 @@ mod tests {
         let samples = (0..n)
             .map(|k| DemoSample {
                 t_s: k as f64 * 0.04,
-                cell_top_um: Vec3::new(0.1 * k as f64, -0.2, 67.3 + 1e-9 * k as f64),
-                pipette_um: Vec3::new(40.0 - k as f64, 0.5, 217.3 - 2.0 * k as f64),
+                // 1e-9 µm: below float32's resolution, so only the exact samples keep it
+                cell_top_um: Vec3::new(
+                    0.1 * k as f64,
+                    -0.2 + 0.03 * k as f64,
+                    67.3 + 0.01 * k as f64 + 1e-9,
+                ),
+                pipette_um: Vec3::new(
+                    40.0 - k as f64,
+                    0.5 + 0.2 * k as f64,
+                    217.3 - 2.0 * k as f64,
+                ),
                 holding_um: Vec3::new(-140.0, 0.0, 0.0),
                 phase: (k % 3 != 0).then(|| format!("phase{}", k % 2)),
                 contact: match k % 4 {

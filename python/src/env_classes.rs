@@ -616,6 +616,11 @@ pub struct OperateArgs {
     /// `assistance=` as the five values ([`assistance`]).
     #[pyo3(default)]
     pub assistance_params: Option<ParamsArg>,
+    /// `observe_image`: add the microscope frame to every observation as `"microscope"`, a
+    /// uint8 array (96, 96, 1), 0 black … 255 white, row 0 at +y (envs' `brightfield`). Off
+    /// by default.
+    #[pyo3(default)]
+    pub observe_image: bool,
 }
 
 /// The operator env (`microassist/Operate-v0`'s core): the caller operates the device.
@@ -625,6 +630,34 @@ pub struct OperateEnv {
     env: Mutex<OperatorEnv>,
     /// The recording of `render_mode="rerun"` (`rrd=`).
     rec: Mutex<Option<Rrd>>,
+    /// `observe_image` ([`OperateArgs`]).
+    observe_image: bool,
+}
+
+/// The microscope frame of the last tick as a uint8 array (FRAME_PX, FRAME_PX, 1), or `None`
+/// before the first reset.
+fn microscope_py<'py>(env: &OperatorEnv, py: Python<'py>) -> Option<Bound<'py, PyAny>> {
+    let n = microassist_envs::brightfield::FRAME_PX;
+    let frame = env.microscope_frame()?;
+    let flat = numpy::PyArray1::from_vec(py, frame);
+    numpy::PyArrayMethods::reshape(&flat, [n, n, 1])
+        .ok()
+        .map(Bound::into_any)
+}
+
+/// Adds `"microscope"` to the obs dict of a `(obs, ...)` tuple when `observe_image` is on.
+fn with_image<'py>(
+    env: &OperatorEnv,
+    py: Python<'py>,
+    observe_image: bool,
+    out: Bound<'py, PyTuple>,
+) -> PyResult<Bound<'py, PyTuple>> {
+    if observe_image {
+        let obs = out.get_item(0)?;
+        obs.downcast::<PyDict>()?
+            .set_item("microscope", microscope_py(env, py))?;
+    }
+    Ok(out)
 }
 
 #[pymethods]
@@ -645,6 +678,7 @@ impl OperateEnv {
             seed,
             assistance_file,
             assistance_params,
+            observe_image,
         } = args;
         let params = assistance(&assistance_file, &assistance_params)?;
         let (condition, device) = (condition.as_str(), device.as_deref());
@@ -666,6 +700,7 @@ impl OperateEnv {
         Ok(Self {
             env: Mutex::new(env),
             rec: Mutex::new(rec),
+            observe_image,
         })
     }
 
@@ -675,6 +710,18 @@ impl OperateEnv {
     #[pyo3(signature = (path=None))]
     fn save_recording(&mut self, path: Option<PathBuf>) -> PyResult<Option<u64>> {
         save_recording(inner(&mut self.rec), path)
+    }
+
+    /// Whether every observation carries `"microscope"` ([`OperateArgs`]'s `observe_image`).
+    #[getter]
+    fn observe_image(&self) -> bool {
+        self.observe_image
+    }
+
+    /// The microscope frame of the last tick: uint8 (96, 96, 1), or `None` before the first
+    /// reset (envs' `brightfield`).
+    fn microscope<'py>(&mut self, py: Python<'py>) -> Option<Bound<'py, PyAny>> {
+        microscope_py(inner(&mut self.env), py)
     }
 
     /// `joystick` or `haptic`.
@@ -697,7 +744,8 @@ impl OperateEnv {
         seed: Option<u64>,
         options: Option<&Bound<'py, PyDict>>,
     ) -> PyResult<Bound<'py, PyTuple>> {
-        reset_py(inner(&mut self.env), py, seed, options)
+        let out = reset_py(inner(&mut self.env), py, seed, options)?;
+        with_image(inner(&mut self.env), py, self.observe_image, out)
     }
 
     /// `(obs, reward, terminated, truncated, info)`.
@@ -706,7 +754,8 @@ impl OperateEnv {
         py: Python<'py>,
         action: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyTuple>> {
-        step_py(inner(&mut self.env), inner(&mut self.rec), py, action)
+        let out = step_py(inner(&mut self.env), inner(&mut self.rec), py, action)?;
+        with_image(inner(&mut self.env), py, self.observe_image, out)
     }
 
     /// The episode's metrics now.
