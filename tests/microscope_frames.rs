@@ -3,6 +3,7 @@
 //! focal plane and 150 µm above it, rendered by envs' `brightfield` and encoded as the LeRobot
 //! export stores a frame. The files in docs/ must be these bytes;
 //! `MICROASSIST_WRITE_DOCS=1 cargo test --release --test microscope_frames` writes them.
+#![allow(clippy::unwrap_used, clippy::expect_used)] // test code: a panic is the failure report
 
 use std::path::Path;
 

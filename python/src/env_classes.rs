@@ -654,7 +654,7 @@ fn with_image<'py>(
 ) -> PyResult<Bound<'py, PyTuple>> {
     if observe_image {
         let obs = out.get_item(0)?;
-        obs.downcast::<PyDict>()?
+        obs.cast::<PyDict>()?
             .set_item("microscope", microscope_py(env, py))?;
     }
     Ok(out)
