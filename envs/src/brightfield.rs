@@ -336,7 +336,7 @@ mod tests {
         };
         let bg = at(100.0, -120.0);
         assert_eq!(bg, (255.0 * BACKGROUND).round() as u8);
-        assert!(at(0.0, -20.0) < bg * 2 / 3, "ooplasm");
+        assert!(u16::from(at(0.0, -20.0)) < u16::from(bg) * 2 / 3, "ooplasm");
         assert!(at(140.0, 60.0) < bg, "needle shaft");
         assert!(at(-120.0, 40.0) < bg, "holding pipette wall");
         // polar body at 12 o'clock on the outline (θ = 0), darker than the zona beside it
