@@ -11,6 +11,7 @@ import numpy.typing as npt
 __version__: str
 #: Whether this build has the rerun recordings (the `rerun` feature).
 HAS_RERUN: bool
+MICROSCOPE_FRAME_PX: int
 #: Half-width of the envs' workspace, µm.
 WORKSPACE_HALF_UM: float
 #: Positions lie within ± this of the cell's start centre, µm.

@@ -111,12 +111,12 @@ def _box(shape, bound):
 
 
 def _obs32(obs, space):
-    """The observation in its space: float32, clipped to the bounds (a policy can push the
-    pipette far out)."""
+    """The observation in its space: its dtype (float32; the microscope frame uint8), clipped
+    to the bounds (a policy can push the pipette far out)."""
     for k, v in obs.items():
         s = space[k]
         if isinstance(s, spaces.Box):
-            v = v.astype(np.float32)
+            v = v.astype(s.dtype)
             np.clip(v, s.low, s.high, out=v)
             obs[k] = v
     return obs
@@ -402,11 +402,17 @@ def assist_observation_space(ideal_points, time_limit_s, flatten_ideal_points=Fa
     return spaces.Dict(d)
 
 
-def operate_observation_space(time_limit_s):
-    """The operator env's observation space (`OperateEnv`)."""
+def operate_observation_space(time_limit_s, observe_image=False):
+    """The operator env's observation space (`OperateEnv`); with ``observe_image`` the
+    microscope frame ``"microscope"`` too."""
     b = POSITION_BOUND_UM
+    extra = {}
+    if observe_image:
+        n = _native.MICROSCOPE_FRAME_PX
+        extra["microscope"] = spaces.Box(0, 255, (n, n, 1), dtype=np.uint8)
     return spaces.Dict(
         {
+            **extra,
             "t_s": spaces.Box(_f32(1, 0.0), _f32(1, time_limit_s + 1.0), dtype=np.float32),
             "cell_top_um": _box((3,), b),
             "polar_body_angle_rad": spaces.Box(
@@ -432,10 +438,19 @@ def operate_action_bounds(device):
 
 
 def operate_arguments(
-    condition, device, models, operator, operators, initial_height_um, time_limit_s, assistance
+    condition,
+    device,
+    models,
+    operator,
+    operators,
+    initial_height_um,
+    time_limit_s,
+    assistance,
+    observe_image=False,
 ):
     """The native operator env's arguments, one dict (shared with the vector env)."""
     return dict(
+        observe_image=bool(observe_image),
         condition=condition,
         device=device,
         models=models_argument(models),
@@ -472,7 +487,10 @@ class OperateEnv(_Base):
     ``"gmm_only"``, ``"c_safe"`` need ``models``), ``device`` (the condition's own without
     one), ``models``, ``operator`` (whose hand and perception: ``"expert"`` default),
     ``operators``, ``initial_height_um``, ``time_limit_s``, ``render_mode``, ``rrd``,
-    ``assistance``, ``normalize_actions``."""
+    ``assistance``, ``normalize_actions``, ``observe_image`` (``True``: the observation also has
+    ``"microscope"``, the synthetic brightfield frame of the scene from the objective, uint8
+    ``Box(0, 255, (96, 96, 1))``, 0 black … 255 white, row 0 at +y; defocus blur grows with
+    each object's distance from the focal plane: docs/DESIGN.md)."""
 
     def __init__(
         self,
@@ -487,6 +505,7 @@ class OperateEnv(_Base):
         rrd=None,
         assistance=None,
         normalize_actions=False,
+        observe_image=False,
     ):
         recording = self._render_setup(render_mode, rrd)
         self._native = _native.OperateEnv(
@@ -499,8 +518,11 @@ class OperateEnv(_Base):
                 initial_height_um,
                 time_limit_s,
                 assistance,
+                observe_image,
             ),
             **recording,
         )
-        self.observation_space = operate_observation_space(self._native.time_limit_s)
+        self.observation_space = operate_observation_space(
+            self._native.time_limit_s, observe_image
+        )
         self._action_setup(*operate_action_bounds(self._native.device), normalize_actions)

@@ -25,6 +25,11 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     // Whether this build has the rerun recordings (`render_mode="rerun"`; the `rerun` feature).
     m.add("HAS_RERUN", cfg!(feature = "rerun"))?;
+    // the side of Operate-v0's square microscope frame (`observe_image=True`), pixels
+    m.add(
+        "MICROSCOPE_FRAME_PX",
+        microassist_envs::brightfield::FRAME_PX,
+    )?;
     // The Rust side's bounds, so that the Python spaces cannot drift from them.
     {
         use microassist_envs::devices::phantom_premium_15hf as device;
