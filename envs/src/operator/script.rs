@@ -70,6 +70,18 @@ const Z_TOLERANCE_UM: f64 = 4.0;
 /// start under the cell (−150 µm) with a wide margin. A modelling choice, not a measured
 /// proprioceptive threshold.
 const HOLD_SETTLED_UM: f64 = 2.0;
+/// How long, in time constants of the person's correction loop (1/ω_c, the crossover frequency
+/// of [`HumanTraits`]), the person at the end of the first pause waits for a hand the force
+/// pushed off to come back within [`HOLD_SETTLED_UM`] before setting off anyway. The hold is a
+/// first-order loop at ω_c (McRuer & Jex 1967, as in `take_cues`): three time constants undo 95 %
+/// (1 − e⁻³) of a displacement it can undo — a steady force's 10–17 µm to well within
+/// [`HOLD_SETTLED_UM`] (e⁻³·40 µm = 2 µm) — so an offset still there after them is not the hand's
+/// lag but one the force keeps up (a force that follows the push-back, or one that shakes the
+/// stylus: the hand–assistance loop ringing at a few hertz), and looking again buys nothing. A
+/// person does not stand at the rig indefinitely for a stylus that will not come to rest: they
+/// set off, still holding the height they saw clear through the retract (`hold_phase`). A
+/// modelling choice (the 95 % of a first-order step), not a measured waiting time.
+const HOLD_WAIT_TIME_CONSTANTS: f64 = 3.0;
 /// Time for a careful look at the image, s, charged per look beyond the first.
 const LOOK_S: f64 = 0.1;
 
@@ -91,7 +103,9 @@ const LOOK_S: f64 = 0.1;
 ///   that move defeats its purpose and drags the needle across the zona if it presses on the
 ///   cell (a belly contact turned into a tip contact); a person keeps the height at which they
 ///   saw the tip clear until it is beside the outline, and sets off only once a hand the force
-///   pushed off is back there (within [`HOLD_SETTLED_UM`], checked at the end of `Start`).
+///   pushed off is back there (within [`HOLD_SETTLED_UM`], checked at the end of `Start`) or
+///   once the hold has had [`HOLD_WAIT_TIME_CONSTANTS`] of their correction loop to bring it
+///   back and has not (the force keeps it off: waiting longer changes nothing).
 pub(crate) fn hold_phase(phase: Phase) -> bool {
     matches!(phase, Phase::Start | Phase::Retract)
 }
@@ -262,6 +276,9 @@ pub struct ScriptedOperator {
     held_um: Vec3,
     /// Whether the first look (at t = 0) has been taken.
     looked: bool,
+    /// Until when, s, the person at the end of the first pause waits for a hand the force pushed
+    /// off to come back (set at the first such wait; see [`HOLD_WAIT_TIME_CONSTANTS`]).
+    hold_wait_until_s: Option<f64>,
     /// Whether the person has settled which side of the focal plane the tip is on; the side
     /// they first settled on and when.
     side_known: bool,
@@ -321,6 +338,7 @@ impl ScriptedOperator {
             defl_um: Vec3::zeros(),
             held_um: Vec3::zeros(),
             looked: false,
+            hold_wait_until_s: None,
             side_known: false,
             side_first: None,
             next_decision_s: 0.0,
@@ -634,9 +652,15 @@ impl ScriptedOperator {
                 }
                 // a hand the force pushed off is brought back before the retract starts: the
                 // start was clear of the cell, a pushed-off one may press on it (a person does
-                // not set off along the zona with the needle pressed onto it)
+                // not set off along the zona with the needle pressed onto it). They wait for it
+                // for as long as their hold can bring it back, not for ever: an offset the force
+                // keeps up does not go away by looking again
                 if self.feel.felt.is_some() && self.off_plan_um().norm() > HOLD_SETTLED_UM {
-                    return t + LOOK_S;
+                    let wait = HOLD_WAIT_TIME_CONSTANTS / self.traits.crossover_rad_s;
+                    let until = *self.hold_wait_until_s.get_or_insert(t + wait);
+                    if t < until {
+                        return t + LOOK_S;
+                    }
                 }
                 self.look_at_blur(img);
                 // the side is not known yet and the cell may be in the way of a z move: leave
@@ -1006,6 +1030,89 @@ mod tests {
                         s.2,
                         s.0
                     );
+                }
+            }
+        }
+    }
+
+    /// The phase at every tick of a person on an ideal device whose hand the scene pushes:
+    /// `push(t, intent)` gives the force on the stylus (N) and the hand's deflection off the
+    /// person's reference (µm) from the time (s) and the person's intent (µm from the start).
+    fn phases_pushed(
+        name: &str,
+        secs: f64,
+        push: impl Fn(f64, Vec3) -> (Vec3, Vec3),
+    ) -> Vec<(f64, Phase)> {
+        let mut op = ScriptedOperator::new(profile(name), ChaCha8Rng::seed_from_u64(2));
+        let start = Vec3::new(0.0, 0.0, R + 150.0);
+        let mut out = Vec::new();
+        for k in 0..(secs / 0.04).round() as usize {
+            let t = k as f64 * 0.04;
+            let (force_n, deflection_um) = push(t, op.intent_um(t));
+            let tip = start + op.intent_um(t) + deflection_um;
+            let image = Image {
+                t_s: t,
+                tip_xy_um: [tip.x, tip.y],
+                cell_xy_um: [0.0, 0.0],
+                cell_radius_um: R,
+                tip_defocus_um: tip.z.abs(),
+                polar_body_y_um: 30.0,
+            };
+            let percept = Percept {
+                image: &image,
+                display: None,
+                hand: Some(HandFeel {
+                    force_n,
+                    deflection_um,
+                }),
+            };
+            op.tick(t, &percept, Vec3::repeat(250.0));
+            out.push((t, op.phase()));
+        }
+        out
+    }
+
+    #[test]
+    fn a_force_that_keeps_the_hand_off_does_not_keep_the_person_at_the_start() {
+        // Two forces the hold cannot undo. "pinned": the force holds the tip 10 µm down whatever
+        // the person does (the deflection grows with their push-back). "shaking": the stylus
+        // rings ±20 µm in y at 2.8 Hz (the hand–assistance loop traced in (c) from the 0 µm
+        // start, where the tip starts 1 µm over the cell). The person waits for the hand to
+        // come back for three time constants of their correction loop, then sets off (old
+        // behaviour: they waited for the offset to vanish and never left the start)
+        let pinned = |_t: f64, intent: Vec3| {
+            let d = Vec3::new(0.0, 0.0, -10.0);
+            (Vec3::new(0.0, 0.0, -0.8), d - intent)
+        };
+        let shaking = |t: f64, _intent: Vec3| {
+            let s = (2.0 * PI * 2.8 * t).sin();
+            (Vec3::new(0.0, 0.7 * s, 0.0), Vec3::new(0.0, 20.0 * s, 0.0))
+        };
+        for name in ["A", "B", "C", "D", "E", "F", "expert"] {
+            let op = ScriptedOperator::new(profile(name), ChaCha8Rng::seed_from_u64(2));
+            let ready = op.pause(true);
+            let wait = HOLD_WAIT_TIME_CONSTANTS / op.traits().crossover_rad_s;
+            // decisions fall on 40 ms ticks: the wait starts up to a tick after the pause, the
+            // last look is up to a look and a tick after its end
+            let latest = ready + wait + LOOK_S + 0.08 + 1e-9;
+            for (what, run) in [
+                ("pinned", phases_pushed(name, latest + 1.0, pinned)),
+                ("shaking", phases_pushed(name, latest + 1.0, shaking)),
+            ] {
+                let left = run.iter().find(|s| s.1 != Phase::Start).map(|s| s.0);
+                let left = left.unwrap_or_else(|| panic!("{name} {what}: never left the start"));
+                assert!(
+                    left <= latest,
+                    "{name} {what}: left at {left} s, by {latest} s due"
+                );
+                assert_eq!(
+                    run.iter().find(|s| s.1 != Phase::Start).map(|s| s.1),
+                    Some(Phase::Retract),
+                    "{name} {what}"
+                );
+                if what == "pinned" {
+                    // the offset never shrinks: they gave the hold its whole time first
+                    assert!(left >= ready + wait - 1e-9, "{name}: left at {left} s");
                 }
             }
         }
