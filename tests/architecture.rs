@@ -23,7 +23,10 @@ const ALLOWED: &[(&str, &[&str])] = &[
             "core", "sim", "envs", "policies", "training", "report", "io",
         ],
     ),
-    ("python", &["bench", "io", "envs", "policies", "sim"]),
+    (
+        "python",
+        &["bench", "io", "envs", "policies", "sim", "training"],
+    ),
 ];
 
 fn root() -> PathBuf {
