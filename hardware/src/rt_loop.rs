@@ -255,8 +255,14 @@ impl<C: Clock, R: Rig> RtLoop<C, R> {
         let w = &cfg.watchdog;
         let period_ns = (1e9 / cfg.timing.device_hz).round() as u64;
         let periods_per_tick = cfg.periods_per_tick();
+        // The last guard clamps to the controller's own f_max where it reports one (eq. 6's
+        // limit): interpolating and rate-limiting between two forces within f_max can round an
+        // ulp past it.
+        let clamp_n = controller
+            .params()
+            .map_or(ceiling_n, |p| p.f_max_n.min(ceiling_n));
         Ok(Self {
-            clamp_n: ceiling_n,
+            clamp_n,
             caps,
             period_ns,
             tick_period_ns: period_ns * periods_per_tick,
